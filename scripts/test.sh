@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The test command of rbcflow, for a fresh machine as for a developer's:
+#   scripts/test.sh [extra arguments passed on to `cargo test --release`]
+# 1. makes sure a Python venv at .venv has meshio and numpy (the mesh checks that the
+#    Rust tests run use it, found through $RBCFLOW_PYTHON);
+# 2. runs the Rust test suite in release mode. Benchmarks are not run here.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+echo "==> [1/2] Python environment for mesh checks (.venv: meshio, numpy)"
+if [ ! -x .venv/bin/python ]; then
+    echo "    creating .venv with $(command -v python3)"
+    python3 -m venv .venv
+fi
+if ! .venv/bin/python -c 'import meshio, numpy' >/dev/null 2>&1; then
+    echo "    installing meshio and numpy into .venv"
+    .venv/bin/python -m pip install --quiet --disable-pip-version-check meshio numpy
+fi
+.venv/bin/python -c 'import meshio, numpy; print("    meshio", meshio.__version__, "numpy", numpy.__version__)'
+export RBCFLOW_PYTHON="$PWD/.venv/bin/python"
+
+echo "==> [2/2] cargo test --release${*:+ $*}"
+cargo test --release "$@"

@@ -1,0 +1,165 @@
+//! Subcommands of the `rbcflow` binary: argument parsing, file output, JSON reports.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+
+use rbcflow::io::vtu::{write_vtu, TriangleSurface};
+use rbcflow::measures::Measures;
+use rbcflow::sample::sample;
+use rbcflow::shapes::{Axis, ShapeKind, ShapeSpec};
+use rbcflow::tabulate::{QuadratureParams, Tabulation};
+
+/// Errors of the command line, with the offending value.
+type CliResult = Result<(), Box<dyn std::error::Error>>;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "rbcflow",
+    version,
+    about = "Red blood cell membranes in Stokes flow on Loop subdivision surfaces"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Build a shape, print its measures as one JSON object, optionally export a VTU.
+    Shape(ShapeArgs),
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum ShapeName {
+    Sphere,
+    Spheroid,
+    Biconcave,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug)]
+enum AxisName {
+    X,
+    Y,
+    Z,
+}
+
+#[derive(clap::Args, Debug)]
+struct ShapeArgs {
+    /// Shape kind.
+    #[arg(long)]
+    shape: ShapeName,
+    /// Spheroid aspect r in X^2 + Y^2 + r^2 Z^2 = 1 (r > 1 oblate, r < 1 prolate); spheroid only.
+    #[arg(long, allow_negative_numbers = true)]
+    aspect: Option<f64>,
+    /// Symmetry axis.
+    #[arg(long, default_value = "z")]
+    axis: AxisName,
+    /// Subdivision level of the icosahedron (0..=6).
+    #[arg(long)]
+    level: usize,
+    /// Extra subdivision levels of the exported display mesh.
+    #[arg(long, default_value_t = 0)]
+    refine: usize,
+    /// Polynomial degree of the triangle quadrature used for the measures (1..=40).
+    #[arg(long, default_value_t = 8)]
+    quadrature: usize,
+    /// Write the sampled limit surface to this VTU file.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// Largest `--refine` accepted (level + refine beyond this makes huge files).
+const MAX_TOTAL_LEVEL: usize = 8;
+
+pub fn run(cli: Cli) -> CliResult {
+    match cli.command {
+        Command::Shape(args) => shape(args),
+    }
+}
+
+fn shape(args: ShapeArgs) -> CliResult {
+    let kind = match (args.shape, args.aspect) {
+        (ShapeName::Spheroid, Some(aspect)) => ShapeKind::Spheroid { aspect },
+        (ShapeName::Spheroid, None) => {
+            return Err("--shape spheroid needs --aspect R (allowed 0.1..=10)".into())
+        }
+        (_, Some(a)) => return Err(format!("--aspect {a} applies to --shape spheroid only").into()),
+        (ShapeName::Sphere, None) => ShapeKind::Sphere,
+        (ShapeName::Biconcave, None) => ShapeKind::Biconcave,
+    };
+    let axis = match args.axis {
+        AxisName::X => Axis::X,
+        AxisName::Y => Axis::Y,
+        AxisName::Z => Axis::Z,
+    };
+    let spec = ShapeSpec {
+        kind,
+        axis,
+        level: args.level,
+    };
+    spec.validate()?;
+    if args.level + args.refine > MAX_TOTAL_LEVEL {
+        return Err(format!(
+            "--level {} + --refine {} = {} exceeds {MAX_TOTAL_LEVEL} (allowed refine 0..={})",
+            args.level,
+            args.refine,
+            args.level + args.refine,
+            MAX_TOTAL_LEVEL.saturating_sub(args.level)
+        )
+        .into());
+    }
+    let shape = spec.build()?;
+    let params = QuadratureParams {
+        degree: args.quadrature,
+        ..QuadratureParams::default()
+    };
+    let tab = Tabulation::new(&shape.surface, params)?;
+    let m = Measures::compute(&tab, &shape.control);
+    let element_areas = tab.element_integrals(&shape.control, |_| 1.0);
+    let (amin, amax) = element_areas
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &a| {
+            (lo.min(a), hi.max(a))
+        });
+    if let Some(path) = &args.out {
+        let s = sample(&shape.surface, &shape.control, args.refine);
+        let points: Vec<[f64; 3]> = s.points.iter().map(|p| [p.x, p.y, p.z]).collect();
+        let normals: Vec<[f64; 3]> = s.normals.iter().map(|p| [p.x, p.y, p.z]).collect();
+        let surface = TriangleSurface {
+            points: &points,
+            triangles: &s.triangles,
+            point_vectors: vec![("normal", &normals)],
+            point_scalars: vec![("mean_curvature", &s.mean_curvature)],
+            field_scalars: vec![("area", m.area), ("volume", m.volume)],
+        };
+        let file =
+            File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        write_vtu(&surface, BufWriter::new(file))?;
+    }
+    let report = json!({
+        "shape": format!("{:?}", args.shape).to_lowercase(),
+        "aspect": args.aspect,
+        "axis": format!("{:?}", args.axis).to_lowercase(),
+        "level": spec.level,
+        "control_points": shape.surface.n_control_points(),
+        "elements": shape.surface.n_elements(),
+        "quadrature": tab.params,
+        "quadrature_points": tab.n_points(),
+        "area": m.area,
+        "volume": m.volume,
+        "reduced_volume": m.reduced_volume,
+        "centroid": m.centroid,
+        "second_moment": m.second_moment,
+        "element_area_min": amin,
+        "element_area_max": amax,
+        "element_area_ratio": amax / amin,
+        "vtu": args.out.as_ref().map(|p| p.display().to_string()),
+        "refine": args.refine,
+    });
+    println!("{report}");
+    Ok(())
+}

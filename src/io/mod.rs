@@ -1,0 +1,3 @@
+//! File formats. Only this module (and the CLI) touches files.
+
+pub mod vtu;
