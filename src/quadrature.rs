@@ -18,10 +18,28 @@
 //!
 //!   The `degree` stored in a rule is its true degree: the unit tests check
 //!   that every monomial of degree `≤ d` is integrated to a relative error
-//!   below `1e-13` and that some monomial of degree `d + 1` is not.
+//!   below `1e-13` and exhibit a polynomial of degree `d + 1` that is not
+//!   integrated exactly (for the Duffy rule the witness for `d + 1` is checked
+//!   for `n ≤ 10`, where the defect is above rounding level).
 //! * Every triangle rule in this module has strictly positive weights and all
 //!   points strictly inside `T`, so integrands that are singular or undefined
 //!   on the boundary are never evaluated there.
+//!
+//! # Rules
+//!
+//! | rule | points | degree |
+//! |------|--------|--------|
+//! | [`TriangleRule::centroid`] | 1 | 1 |
+//! | [`TriangleRule::three_point`] | 3 | 2 |
+//! | [`TriangleRule::six_point`] | 6 | 4 |
+//! | [`TriangleRule::seven_point`] (Radon) | 7 | 5 |
+//! | [`TriangleRule::twelve_point`] | 12 | 6 |
+//! | [`TriangleRule::collapsed_gauss`]`(n)` | n² | 2n − 1 |
+//! | [`TriangleRule::duffy`]`(n)` (for a `1/r` vertex singularity) | n² | 2n − 2 |
+//!
+//! [`TriangleRule::with_degree`] picks the cheapest of these for a degree,
+//! [`TriangleRule::mapped`] moves a rule to a sub-triangle. One-dimensional:
+//! [`gauss_legendre`] and [`gauss_jacobi_1_0`] (weight `1 − x`).
 
 use thiserror::Error;
 
@@ -1004,6 +1022,9 @@ mod tests {
     }
 
     #[test]
+    // The references are quoted to 19-20 digits as computed; parsing rounds
+    // them to the nearest double.
+    #[allow(clippy::excessive_precision)]
     fn end_nodes_match_high_precision_references() {
         // References: 40-digit roots of P_64(2x − 1) and P_30^{(1,0)}(2x − 1)
         // (mpmath), weights from the same formulas in extended precision.

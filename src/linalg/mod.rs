@@ -1,8 +1,10 @@
-//! Linear algebra kept in one place: compressed sparse rows and restarted GMRES.
-//! (Dense factorisations, when needed, go through faer behind this module.)
+//! Linear algebra kernels: sparse CSR matrices ([`sparse`]) and restarted
+//! GMRES for general real linear operators ([`mod@gmres`]).
+//!
+//! Dense linear algebra is left to nalgebra.
 
 pub mod gmres;
 pub mod sparse;
 
-pub use gmres::{gmres, GmresError, GmresParams, GmresReport};
-pub use sparse::CsrMatrix;
+pub use gmres::{gmres, gmres_preconditioned, GmresError, GmresParams, GmresReport};
+pub use sparse::{CsrMatrix, SparseError};
