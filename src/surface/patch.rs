@@ -130,15 +130,27 @@ impl Patch {
 /// `[value, d/dv, d/dw, d2/dv2, d2/dvdw, d2/dw2]`.
 pub type PatchWeights = [Vec<f64>; 6];
 
-/// Local subdivision stencils of an irregular patch of valence `n`: the `M x K` matrix
-/// `Abar` (rows: fine points in the order `c', r'_1..r'_n, o'_1..o'_5, e_1..e_6`).
+/// Exact evaluation of a patch with one corner of valence `n`, from the local subdivision
+/// stencils `Abar` (`M x K`, rows: fine points `c', r'_1..r'_n, o'_1..o'_5, e_1..e_6`),
+/// precomputed for every depth.
 #[derive(Clone, Debug)]
 pub struct IrregularRule {
     n: usize,
-    abar: Vec<Vec<f64>>,
-    /// Fine-point index of each of the 12 Stam points of the sub-patches A, B, C.
-    picks: [[usize; 12]; 3],
+    /// Limit mask `l` of the corner over the K patch points: the left eigenvector of the
+    /// patch subdivision matrix `A` for eigenvalue 1.
+    limit: Vec<f64>,
+    /// `pullback[m][s]` (`K x 12`, row-major): the weights of the patch points from the 12
+    /// Stam points of regular sub-patch `s` after `m` corner subdivisions,
+    /// `W = (A^T)^m Abar^T P_s^T`, stored without its non-decaying part: `W - l 1^T`.
+    /// Every column of `W` tends to `l`, while the part that carries the geometry decays
+    /// like `lambda^m`; storing the difference keeps its relative accuracy (rounding in `W`
+    /// itself would be relative to `|l| ~ 1`, and derivatives near the corner would lose
+    /// `lambda^-m` digits).
+    pullback: Vec<[Vec<f64>; 3]>,
 }
+
+/// Largest number of corner subdivisions: `v + w >= MIN_CORNER_DISTANCE` needs at most 47.
+const MAX_CORNER_LEVELS: usize = 48;
 
 /// Fine-lattice positions of the labelled fine points (see the module doc) other than the
 /// ring points beyond r'_3 and before r'_n, which no regular sub-patch uses.
@@ -173,62 +185,118 @@ const SUB_TRIANGLES: [((i32, i32), (i32, i32), (i32, i32)); 3] = [
     ((1, 1), (-1, 0), (0, -1)),
 ];
 
+/// The local subdivision stencils `Abar` (`M x K`) of a valence-`n` patch and, for each
+/// regular sub-patch A, B, C, the fine-point index of each of its 12 Stam points.
+fn local_stencils(n: usize) -> (Vec<Vec<f64>>, [[usize; 12]; 3]) {
+    assert!(n >= 3, "valence {n} < 3 is not a surface vertex");
+    let k = n + 6;
+    let m = n + 12;
+    let mut abar = vec![vec![0.0; k]; m];
+    let r = |i: usize| 1 + (i + n - 1) % n; // ring point r_i (1-based, cyclic) -> index
+    let o = |i: usize| n + i; // o_i, i = 1..=5
+                              // c' (vertex point of c)
+    let beta = loop_beta(n);
+    abar[0][0] = 1.0 - n as f64 * beta;
+    for i in 1..=n {
+        abar[0][r(i)] = beta;
+    }
+    // r'_i: edge points of edges c-r_i, opposite vertices r_{i-1}, r_{i+1}.
+    for i in 1..=n {
+        let row = &mut abar[r(i)];
+        row[0] += 0.375;
+        row[r(i)] += 0.375;
+        row[r(i + n - 1)] += 0.125;
+        row[r(i + 1)] += 0.125;
+    }
+    let edge = |row: &mut Vec<f64>, a: usize, b: usize, c: usize, d: usize| {
+        row[a] += 0.375;
+        row[b] += 0.375;
+        row[c] += 0.125;
+        row[d] += 0.125;
+    };
+    let vertex6 = |row: &mut Vec<f64>, v: usize, ring: [usize; 6]| {
+        row[v] += 0.625;
+        for x in ring {
+            row[x] += 0.0625;
+        }
+    };
+    let (r1, r2, r3, rn) = (r(1), r(2), r(3), r(n));
+    edge(&mut abar[n + 1], r1, rn, 0, o(1)); // o'_1 on edge r_1 r_n
+    vertex6(&mut abar[n + 2], r1, [0, rn, r2, o(1), o(2), o(3)]); // o'_2 at r_1
+    edge(&mut abar[n + 3], r1, r2, 0, o(3)); // o'_3 on edge r_1 r_2
+    vertex6(&mut abar[n + 4], r2, [0, r1, r3, o(3), o(4), o(5)]); // o'_4 at r_2
+    edge(&mut abar[n + 5], r2, r3, 0, o(5)); // o'_5 on edge r_2 r_3
+    edge(&mut abar[n + 6], r1, o(1), rn, o(2)); // e_1 on r_1 o_1
+    edge(&mut abar[n + 7], r1, o(2), o(1), o(3)); // e_2 on r_1 o_2
+    edge(&mut abar[n + 8], r1, o(3), r2, o(2)); // e_3 on r_1 o_3
+    edge(&mut abar[n + 9], r2, o(3), r1, o(4)); // e_4 on r_2 o_3
+    edge(&mut abar[n + 10], r2, o(4), o(3), o(5)); // e_5 on r_2 o_4
+    edge(&mut abar[n + 11], r2, o(5), o(4), r3); // e_6 on r_2 o_5
+    let mut picks = [[0usize; 12]; 3];
+    for (s, &(corner, d1, d2)) in SUB_TRIANGLES.iter().enumerate() {
+        for (i, &(a, b)) in STAM_LATTICE.iter().enumerate() {
+            let p = corner.0 + a * d1.0 + b * d2.0;
+            let q = corner.1 + a * d1.1 + b * d2.1;
+            picks[s][i] = fine_label(n, p, q);
+        }
+    }
+    (abar, picks)
+}
+
 impl IrregularRule {
-    /// Builds the stencils for valence `n >= 3`.
+    /// Builds the evaluation tables for valence `n >= 3`.
     pub fn new(n: usize) -> Self {
-        assert!(n >= 3, "valence {n} < 3 is not a surface vertex");
         let k = n + 6;
-        let m = n + 12;
-        let mut abar = vec![vec![0.0; k]; m];
-        let r = |i: usize| 1 + (i + n - 1) % n; // ring point r_i (1-based, cyclic) -> index
-        let o = |i: usize| n + i; // o_i, i = 1..=5
-                                  // c' (vertex point of c)
-        let beta = loop_beta(n);
-        abar[0][0] = 1.0 - n as f64 * beta;
-        for i in 1..=n {
-            abar[0][r(i)] = beta;
+        let (abar, picks) = local_stencils(n);
+        let chi = crate::surface::limit::limit_chi(n);
+        let mut limit = vec![0.0; k];
+        limit[0] = 1.0 - n as f64 * chi;
+        for x in &mut limit[1..=n] {
+            *x = chi;
         }
-        // r'_i: edge points of edges c-r_i, opposite vertices r_{i-1}, r_{i+1}.
-        for i in 1..=n {
-            let row = &mut abar[r(i)];
-            row[0] += 0.375;
-            row[r(i)] += 0.375;
-            row[r(i + n - 1)] += 0.125;
-            row[r(i + 1)] += 0.125;
-        }
-        let edge = |row: &mut Vec<f64>, a: usize, b: usize, c: usize, d: usize| {
-            row[a] += 0.375;
-            row[b] += 0.375;
-            row[c] += 0.125;
-            row[d] += 0.125;
-        };
-        let vertex6 = |row: &mut Vec<f64>, v: usize, ring: [usize; 6]| {
-            row[v] += 0.625;
-            for x in ring {
-                row[x] += 0.0625;
+        // Precompute the pull-backs for every depth (49 x 3 matrices of K x 12):
+        // R_0 = Abar^T P_s^T - l 1^T, R_{m+1} = A^T R_m (A^T l = l).
+        let mut pullback: Vec<[Vec<f64>; 3]> = Vec::with_capacity(MAX_CORNER_LEVELS + 1);
+        let first: [Vec<f64>; 3] = [0, 1, 2].map(|s| {
+            let mut w = vec![0.0; k * 12];
+            for j in 0..12 {
+                for i in 0..k {
+                    w[i * 12 + j] += abar[picks[s][j]][i] - limit[i];
+                }
             }
-        };
-        let (r1, r2, r3, rn) = (r(1), r(2), r(3), r(n));
-        edge(&mut abar[n + 1], r1, rn, 0, o(1)); // o'_1 on edge r_1 r_n
-        vertex6(&mut abar[n + 2], r1, [0, rn, r2, o(1), o(2), o(3)]); // o'_2 at r_1
-        edge(&mut abar[n + 3], r1, r2, 0, o(3)); // o'_3 on edge r_1 r_2
-        vertex6(&mut abar[n + 4], r2, [0, r1, r3, o(3), o(4), o(5)]); // o'_4 at r_2
-        edge(&mut abar[n + 5], r2, r3, 0, o(5)); // o'_5 on edge r_2 r_3
-        edge(&mut abar[n + 6], r1, o(1), rn, o(2)); // e_1 on r_1 o_1
-        edge(&mut abar[n + 7], r1, o(2), o(1), o(3)); // e_2 on r_1 o_2
-        edge(&mut abar[n + 8], r1, o(3), r2, o(2)); // e_3 on r_1 o_3
-        edge(&mut abar[n + 9], r2, o(3), r1, o(4)); // e_4 on r_2 o_3
-        edge(&mut abar[n + 10], r2, o(4), o(3), o(5)); // e_5 on r_2 o_4
-        edge(&mut abar[n + 11], r2, o(5), o(4), r3); // e_6 on r_2 o_5
-        let mut picks = [[0usize; 12]; 3];
-        for (s, &(corner, d1, d2)) in SUB_TRIANGLES.iter().enumerate() {
-            for (i, &(a, b)) in STAM_LATTICE.iter().enumerate() {
-                let p = corner.0 + a * d1.0 + b * d2.0;
-                let q = corner.1 + a * d1.1 + b * d2.1;
-                picks[s][i] = fine_label(n, p, q);
+            w
+        });
+        pullback.push(first);
+        for m in 0..MAX_CORNER_LEVELS {
+            let next = [0, 1, 2].map(|s| {
+                let prev = &pullback[m][s];
+                let mut w = vec![0.0; k * 12];
+                for (r, row) in abar[..k].iter().enumerate() {
+                    for (i, &a) in row.iter().enumerate() {
+                        if a != 0.0 {
+                            for j in 0..12 {
+                                w[i * 12 + j] += a * prev[r * 12 + j];
+                            }
+                        }
+                    }
+                }
+                w
+            });
+            pullback.push(next);
+        }
+        // Columns of R sum to zero exactly; rounding leaves a residual sum that A^T does not
+        // damp (it lies along l). Remove it at every depth.
+        for level in pullback.iter_mut() {
+            for r in level.iter_mut() {
+                for j in 0..12 {
+                    let sum: f64 = (0..k).map(|i| r[i * 12 + j]).sum();
+                    for i in 0..k {
+                        r[i * 12 + j] -= sum * limit[i];
+                    }
+                }
             }
         }
-        Self { n, abar, picks }
+        Self { n, limit, pullback }
     }
 
     /// Valence of the extraordinary corner.
@@ -239,7 +307,6 @@ impl IrregularRule {
     /// Weights over the `n + 6` patch points at patch coordinates `(v, w)`, `v + w >=`
     /// [`MIN_CORNER_DISTANCE`] (checked by the caller).
     pub fn weights(&self, v: f64, w: f64) -> PatchWeights {
-        let k = self.n + 6;
         let (mut v, mut w) = (v, w);
         let mut levels = 0u32;
         while v + w < 0.5 {
@@ -266,46 +333,25 @@ impl IrregularRule {
             (&b.dvw, s2),
             (&b.dww, s2),
         ];
-        let mut out = sources.map(|(vals, scale)| {
-            // Scatter to the M fine points, then pull back through Abar and A^levels.
-            let mut fine = vec![0.0; self.n + 12];
-            for (i, &x) in vals.iter().enumerate() {
-                fine[self.picks[sub][i]] += scale * x;
-            }
-            let mut coarse = self.pull_back(&fine, self.n + 12);
-            for _ in 0..levels {
-                coarse = self.pull_back(&coarse, k);
-            }
-            coarse
-        });
-        // Derivative weights sum to zero exactly. Rounding in the pull-backs leaves a
-        // residual sum that A^T does not damp: it accumulates along the left eigenvector of
-        // eigenvalue 1, the limit mask l of the corner, while the true weights decay like
-        // lambda^levels. Removing (sum w) l restores the lost relative accuracy.
-        let chi = crate::surface::limit::limit_chi(self.n);
-        for d in out.iter_mut().skip(1) {
-            let s: f64 = d.iter().sum();
-            d[0] -= s * (1.0 - self.n as f64 * chi);
-            for x in &mut d[1..=self.n] {
-                *x -= s * chi;
-            }
-        }
-        out
-    }
-
-    /// `A^T y` restricted to the first `rows` rows of `Abar` (`rows = M` for `Abar^T`,
-    /// `rows = K` for the square patch-to-patch matrix `A`).
-    fn pull_back(&self, y: &[f64], rows: usize) -> Vec<f64> {
         let k = self.n + 6;
-        let mut out = vec![0.0; k];
-        for (row, &yi) in self.abar[..rows].iter().zip(y) {
-            if yi != 0.0 {
-                for (o, &a) in out.iter_mut().zip(row) {
-                    *o += a * yi;
-                }
-            }
-        }
-        out
+        assert!(
+            levels as usize <= MAX_CORNER_LEVELS,
+            "patch point {v:e}, {w:e} closer to the corner than MIN_CORNER_DISTANCE"
+        );
+        let pull = &self.pullback[levels as usize][sub];
+        // W b = l (1^T b) + R b; the derivative arrays of b sum to zero exactly, so their
+        // weights are R b alone.
+        let mut d = 0;
+        sources.map(|(vals, scale)| {
+            let total: f64 = if d == 0 { vals.iter().sum() } else { 0.0 };
+            d += 1;
+            (0..k)
+                .map(|i| {
+                    let r: f64 = (0..12).map(|j| pull[i * 12 + j] * vals[j]).sum();
+                    scale * r + total * self.limit[i]
+                })
+                .collect::<Vec<f64>>()
+        })
     }
 }
 
@@ -356,6 +402,91 @@ mod tests {
                         "derivative {d}, point {i} at ({v},{w}): {} vs {}",
                         wi[d][i],
                         wr[d][j]
+                    );
+                }
+            }
+        }
+    }
+
+    /// Reference: the same weights by explicit repeated pull-back of the scattered
+    /// box-spline weights through the stencils, one level at a time (no precomputation).
+    fn reference_weights(rule: &IrregularRule, v: f64, w: f64) -> PatchWeights {
+        let (n, k) = (rule.n, rule.n + 6);
+        let (abar, picks) = local_stencils(n);
+        let (mut v, mut w, mut m) = (v, w, 0);
+        while v + w < 0.5 {
+            v *= 2.0;
+            w *= 2.0;
+            m += 1;
+        }
+        let (sub, vl, wl, sign) = if v >= 0.5 {
+            (0, 2.0 * v - 1.0, 2.0 * w, 1.0)
+        } else if w >= 0.5 {
+            (1, 2.0 * v, 2.0 * w - 1.0, 1.0)
+        } else {
+            (2, 1.0 - 2.0 * v, 1.0 - 2.0 * w, -1.0)
+        };
+        let b = boxspline::evaluate(vl, wl);
+        let s1 = sign * 2f64.powi(m + 1);
+        let s2 = 4f64.powi(m + 1);
+        let back = |y: &[f64], rows: usize| {
+            let mut out = vec![0.0; k];
+            for (row, &yi) in abar[..rows].iter().zip(y) {
+                for (o, &a) in out.iter_mut().zip(row) {
+                    *o += a * yi;
+                }
+            }
+            out
+        };
+        [
+            (b.value, 1.0),
+            (b.dv, s1),
+            (b.dw, s1),
+            (b.dvv, s2),
+            (b.dvw, s2),
+            (b.dww, s2),
+        ]
+        .map(|(vals, scale)| {
+            let mut fine = vec![0.0; n + 12];
+            for (i, &x) in vals.iter().enumerate() {
+                fine[picks[sub][i]] += scale * x;
+            }
+            let mut c = back(&fine, n + 12);
+            for _ in 0..m {
+                c = back(&c, k);
+            }
+            c
+        })
+    }
+
+    /// The precomputed pull-backs agree with the step-by-step stencil pull-back. Both carry
+    /// rounding along the limit mask `l` in the derivative weights (a component that cancels
+    /// for any geometry, since derivative weights must sum to zero); the comparison removes
+    /// it and is relative to the sum of absolute weights.
+    #[test]
+    fn precomputed_pullbacks_match_the_stencils() {
+        for n in [5, 7] {
+            let rule = IrregularRule::new(n);
+            for &(v, w, tol) in &[
+                (0.3, 0.4, 1e-14),
+                (0.01, 0.003, 1e-12),
+                (1e-4, 3e-5, 1e-10),
+                (1e-7, 1e-7, 1e-7),
+            ] {
+                let fast = rule.weights(v, w);
+                let slow = reference_weights(&rule, v, w);
+                for d in 0..6 {
+                    let scale: f64 = slow[d].iter().map(|x| x.abs()).sum();
+                    let diff: Vec<f64> = fast[d].iter().zip(&slow[d]).map(|(a, b)| a - b).collect();
+                    let along: f64 = if d == 0 { 0.0 } else { diff.iter().sum() };
+                    let err: f64 = diff
+                        .iter()
+                        .zip(&rule.limit)
+                        .map(|(x, l)| (x - along * l).abs())
+                        .sum();
+                    assert!(
+                        err < tol * scale,
+                        "n {n} ({v},{w}) d {d}: error {err:.2e}, |w| {scale:.2e}"
                     );
                 }
             }
