@@ -17,6 +17,7 @@ pub mod mesh;
 pub mod quadrature;
 pub mod sample;
 pub mod shapes;
+pub mod stokes;
 pub mod surface;
 pub mod tabulate;
 

@@ -112,6 +112,23 @@ impl Tabulation {
         self.element_integrals(ctrl, f).iter().sum()
     }
 
+    /// Flux `int_S u . n dS` of the field with control values `u` (the rate of change of the
+    /// enclosed volume when `u` is the surface velocity).
+    pub fn integrate_vector_flux(&self, ctrl: &[Point], u: &[Point]) -> f64 {
+        self.elements
+            .par_iter()
+            .map(|row| {
+                row.iter()
+                    .map(|q| {
+                        let p = q.basis.point(ctrl);
+                        let v = q.basis.point(u).x;
+                        q.weight * v.dot(&p.area_vector())
+                    })
+                    .sum::<f64>()
+            })
+            .sum()
+    }
+
     /// Surface integral of `f` over each element.
     pub fn element_integrals(
         &self,

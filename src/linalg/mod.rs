@@ -8,3 +8,5 @@ pub mod sparse;
 
 pub use gmres::{gmres, gmres_preconditioned, GmresError, GmresParams, GmresReport};
 pub use sparse::{CsrMatrix, SparseError};
+pub mod dense;
+pub use dense::{DenseLu, DenseMatrix};

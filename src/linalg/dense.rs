@@ -1,0 +1,126 @@
+//! Dense matrices and their LU factorisation. This is the only module that touches faer
+//! (its API moves between versions): everything else sees `DenseMatrix` and `DenseLu`.
+
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+
+/// A dense real matrix, row-major access through `get`/`set`, stored by faer.
+#[derive(Clone, Debug)]
+pub struct DenseMatrix {
+    m: Mat<f64>,
+}
+
+/// LU factorisation with partial pivoting of a square [`DenseMatrix`].
+#[derive(Debug)]
+pub struct DenseLu {
+    lu: faer::linalg::solvers::PartialPivLu<f64>,
+    n: usize,
+}
+
+impl DenseMatrix {
+    /// The `nrows x ncols` zero matrix.
+    pub fn zeros(nrows: usize, ncols: usize) -> Self {
+        Self {
+            m: Mat::zeros(nrows, ncols),
+        }
+    }
+
+    /// Builds from a function of `(row, col)`.
+    pub fn from_fn(nrows: usize, ncols: usize, f: impl FnMut(usize, usize) -> f64) -> Self {
+        Self {
+            m: Mat::from_fn(nrows, ncols, f),
+        }
+    }
+
+    /// Builds from row-major data.
+    pub fn from_row_major(nrows: usize, ncols: usize, data: &[f64]) -> Self {
+        assert_eq!(
+            data.len(),
+            nrows * ncols,
+            "row-major data of {} for {nrows} x {ncols}",
+            data.len()
+        );
+        Self::from_fn(nrows, ncols, |i, j| data[i * ncols + j])
+    }
+
+    /// Number of rows.
+    pub fn nrows(&self) -> usize {
+        self.m.nrows()
+    }
+
+    /// Number of columns.
+    pub fn ncols(&self) -> usize {
+        self.m.ncols()
+    }
+
+    /// Entry `(i, j)`.
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.m[(i, j)]
+    }
+
+    /// Sets entry `(i, j)`.
+    pub fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.m[(i, j)] = v;
+    }
+
+    /// `y = A x`.
+    pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {
+        assert_eq!(
+            x.len(),
+            self.ncols(),
+            "vector of {} for {} columns",
+            x.len(),
+            self.ncols()
+        );
+        let xv = Mat::from_fn(x.len(), 1, |i, _| x[i]);
+        let y = &self.m * &xv;
+        (0..self.nrows()).map(|i| y[(i, 0)]).collect()
+    }
+
+    /// LU factorisation with partial pivoting (square matrices only).
+    pub fn lu(&self) -> DenseLu {
+        assert_eq!(
+            self.nrows(),
+            self.ncols(),
+            "LU of a {} x {} matrix",
+            self.nrows(),
+            self.ncols()
+        );
+        DenseLu {
+            lu: self.m.partial_piv_lu(),
+            n: self.nrows(),
+        }
+    }
+}
+
+impl DenseLu {
+    /// Solves `A x = b`.
+    pub fn solve(&self, b: &[f64]) -> Vec<f64> {
+        assert_eq!(
+            b.len(),
+            self.n,
+            "right-hand side of {} for order {}",
+            b.len(),
+            self.n
+        );
+        let bv = Mat::from_fn(self.n, 1, |i, _| b[i]);
+        let x = self.lu.solve(&bv);
+        (0..self.n).map(|i| x[(i, 0)]).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lu_solves_a_small_system() {
+        let a = DenseMatrix::from_row_major(3, 3, &[4.0, 1.0, 0.0, 1.0, 3.0, -1.0, 0.0, 2.0, 5.0]);
+        let x = [1.0, -2.0, 0.5];
+        let b = a.mul_vec(&x);
+        let y = a.lu().solve(&b);
+        for (p, q) in x.iter().zip(&y) {
+            assert!((p - q).abs() < 1e-14);
+        }
+    }
+}

@@ -1,0 +1,421 @@
+//! Assembly of the single- and double-layer operators for one geometry, and the solve.
+
+use std::f64::consts::PI;
+
+use nalgebra::Matrix3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::flow::BackgroundFlow;
+use super::kernels::{stokeslet, stresslet_normal};
+use super::rules::{PlanGeometry, StokesQuadParams, StokesRules};
+use crate::linalg::{gmres, CsrMatrix, DenseLu, DenseMatrix, GmresError, GmresParams};
+use crate::mesh::Point;
+use crate::quadrature::QuadratureError;
+use crate::surface::LoopSurface;
+
+/// How the double-layer system `A U = b` is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum SolveMethod {
+    /// Dense LU factorisation (faer), reused for every right-hand side of the geometry.
+    Lu,
+    /// GMRES on the assembled dense operator.
+    Gmres {
+        rel_tol: f64,
+        restart: usize,
+        max_iterations: usize,
+    },
+}
+
+/// Parameters of the Stokes solver.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StokesParams {
+    pub quadrature: StokesQuadParams,
+    /// Default: LU (measured faster at N <= 3 when several right-hand sides share a geometry).
+    pub solve: SolveMethod,
+}
+
+impl Default for StokesParams {
+    fn default() -> Self {
+        Self {
+            quadrature: StokesQuadParams::default(),
+            solve: SolveMethod::Lu,
+        }
+    }
+}
+
+/// Failures of the Stokes solver.
+#[derive(Debug, Error)]
+pub enum StokesError {
+    #[error("viscosity ratio {0} out of range (allowed: finite, > 0)")]
+    ViscosityRatio(f64),
+    #[error("{got} control values given, the surface has {expected}")]
+    WrongCount { got: usize, expected: usize },
+    #[error(transparent)]
+    Quadrature(#[from] QuadratureError),
+    #[error("velocity solve: {0}")]
+    Solve(#[from] GmresError),
+    #[error("non-finite velocity at control point {index}: the geometry is degenerate or the solve diverged")]
+    NonFinite { index: usize },
+}
+
+/// The geometry-independent part: surface, quadrature plans, limit masks.
+#[derive(Clone, Debug)]
+pub struct StokesSolver {
+    surface: LoopSurface,
+    rules: StokesRules,
+    params: StokesParams,
+}
+
+/// Velocity of the membrane.
+#[derive(Clone, Debug)]
+pub struct Velocity {
+    /// Control-point velocities `U` (`u = sum N_i U_i`).
+    pub control: Vec<Point>,
+    /// Velocities at the collocation (limit) points, `L U`.
+    pub collocation: Vec<Point>,
+    /// Krylov iterations (0 for a direct solve).
+    pub iterations: usize,
+}
+
+enum System {
+    /// lambda = 1: `A = L` (sparse), solved by GMRES.
+    Limit,
+    Lu(DenseLu),
+    Dense(DenseMatrix),
+}
+
+/// The operators of one geometry and viscosity ratio.
+pub struct StokesOperator<'a> {
+    solver: &'a StokesSolver,
+    lambda: f64,
+    /// Collocation points (limit points of the control vertices).
+    pub collocation: Vec<Point>,
+    /// Single layer `(1/8 pi) int G N_i dS` at the collocation points, `3n x 3n`.
+    single: DenseMatrix,
+    system: System,
+}
+
+/// Per-geometry data shared by the assembly and the diagnostics: collocation points, plan
+/// geometries of every element (far, near, singular at corners 0..3), element centres and
+/// diameters.
+struct Prepared {
+    collocation: Vec<Point>,
+    geo: Vec<[PlanGeometry; 5]>,
+    spheres: Vec<(Point, f64)>,
+}
+
+impl Prepared {
+    fn new(solver: &StokesSolver, ctrl: &[Point]) -> Self {
+        let collocation = solver.surface.limit().positions(ctrl);
+        let geo = solver
+            .rules
+            .elements
+            .par_iter()
+            .map(|p| {
+                [
+                    p.far.geometry(&p.indices, ctrl),
+                    p.near.geometry(&p.indices, ctrl),
+                    p.singular[0].geometry(&p.indices, ctrl),
+                    p.singular[1].geometry(&p.indices, ctrl),
+                    p.singular[2].geometry(&p.indices, ctrl),
+                ]
+            })
+            .collect();
+        let spheres = solver
+            .surface
+            .mesh()
+            .triangles()
+            .iter()
+            .map(|t| {
+                let c = (collocation[t[0]] + collocation[t[1]] + collocation[t[2]]) / 3.0;
+                let d = (0..3)
+                    .map(|k| (collocation[t[k]] - collocation[t[(k + 1) % 3]]).norm())
+                    .fold(0.0, f64::max);
+                (c, d)
+            })
+            .collect();
+        Self {
+            collocation,
+            geo,
+            spheres,
+        }
+    }
+
+    /// Plan slot for collocation point `k` on element `e` (triangle `tri`): 0 far,
+    /// 1 near, 2 + c singular at corner c.
+    fn slot(&self, k: usize, e: usize, tri: &[usize; 3], near_factor: f64) -> usize {
+        match tri.iter().position(|&v| v == k) {
+            Some(c) => 2 + c,
+            None if (self.collocation[k] - self.spheres[e].0).norm()
+                < near_factor * self.spheres[e].1 =>
+            {
+                1
+            }
+            None => 0,
+        }
+    }
+}
+
+/// Flat index of component `a` of control point `i`.
+#[inline]
+fn dof(i: usize, a: usize) -> usize {
+    3 * i + a
+}
+
+impl StokesSolver {
+    /// Tabulates the quadrature plans of `surface`.
+    pub fn new(surface: &LoopSurface, params: StokesParams) -> Result<Self, StokesError> {
+        let rules = StokesRules::new(surface, params.quadrature)?;
+        Ok(Self {
+            surface: surface.clone(),
+            rules,
+            params,
+        })
+    }
+
+    /// The surface.
+    pub fn surface(&self) -> &LoopSurface {
+        &self.surface
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &StokesParams {
+        &self.params
+    }
+
+    fn limit(&self) -> &CsrMatrix {
+        &self.surface.limit().position
+    }
+
+    /// Assembles the operators for control points `ctrl` and viscosity ratio `lambda`.
+    pub fn operator(&self, ctrl: &[Point], lambda: f64) -> Result<StokesOperator<'_>, StokesError> {
+        if !(lambda.is_finite() && lambda > 0.0) {
+            return Err(StokesError::ViscosityRatio(lambda));
+        }
+        let n = self.surface.n_control_points();
+        if ctrl.len() != n {
+            return Err(StokesError::WrongCount {
+                got: ctrl.len(),
+                expected: n,
+            });
+        }
+        let prep = Prepared::new(self, ctrl);
+        let mesh = self.surface.mesh();
+        let with_double = lambda != 1.0;
+        let near_factor = self.params.quadrature.near_factor;
+        let width = 3 * n;
+        let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..n)
+            .into_par_iter()
+            .map(|k| {
+                let y = prep.collocation[k];
+                let mut s_row = vec![0.0; 3 * width];
+                let mut d_row = if with_double {
+                    vec![0.0; 3 * width]
+                } else {
+                    Vec::new()
+                };
+                let mut ksum = Matrix3::zeros();
+                for (e, tri) in mesh.triangles().iter().enumerate() {
+                    let plans = &self.rules.elements[e];
+                    let slot = prep.slot(k, e, tri, near_factor);
+                    let plan = match slot {
+                        0 => &plans.far,
+                        1 => &plans.near,
+                        s => &plans.singular[s - 2],
+                    };
+                    let g = &prep.geo[e][slot];
+                    let m = plans.indices.len();
+                    for q in 0..plan.len() {
+                        let r = g.x[q] - y;
+                        let gq = stokeslet(&r) * g.ds[q].norm();
+                        let kq = if with_double {
+                            stresslet_normal(&r, &g.ds[q])
+                        } else {
+                            Matrix3::zeros()
+                        };
+                        ksum += kq;
+                        for (i, &gi) in plans.indices.iter().enumerate() {
+                            let ni = plan.value(q, i, m);
+                            if ni == 0.0 {
+                                continue;
+                            }
+                            for a in 0..3 {
+                                for b in 0..3 {
+                                    s_row[a * width + dof(gi, b)] += ni * gq[(a, b)];
+                                }
+                            }
+                            if with_double {
+                                for a in 0..3 {
+                                    for b in 0..3 {
+                                        d_row[a * width + dof(gi, b)] += ni * kq[(a, b)];
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                let scale = 1.0 / (8.0 * PI);
+                s_row.iter_mut().for_each(|v| *v *= scale);
+                if with_double {
+                    // Subtraction: - u(x0) . sum K, with u(x0) = sum_j L_kj U_j; then
+                    // A = L - (1 - lambda)/(8 pi) D.
+                    let c = -(1.0 - lambda) * scale;
+                    for (j, l) in self.limit().row(k) {
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                d_row[a * width + dof(j, b)] -= l * ksum[(a, b)];
+                            }
+                        }
+                    }
+                    d_row.iter_mut().for_each(|v| *v *= c);
+                    for (j, l) in self.limit().row(k) {
+                        for a in 0..3 {
+                            d_row[a * width + dof(j, a)] += l;
+                        }
+                    }
+                }
+                (s_row, d_row)
+            })
+            .collect();
+        let mut s_data = Vec::with_capacity(width * width);
+        let mut a_data = Vec::with_capacity(if with_double { width * width } else { 0 });
+        for (s, d) in rows {
+            s_data.extend(s);
+            a_data.extend(d);
+        }
+        let single = DenseMatrix::from_row_major(width, width, &s_data);
+        drop(s_data);
+        let system = if !with_double {
+            System::Limit
+        } else {
+            let a = DenseMatrix::from_row_major(width, width, &a_data);
+            match self.params.solve {
+                SolveMethod::Lu => System::Lu(a.lu()),
+                SolveMethod::Gmres { .. } => System::Dense(a),
+            }
+        };
+        Ok(StokesOperator {
+            solver: self,
+            lambda,
+            collocation: prep.collocation,
+            single,
+            system,
+        })
+    }
+}
+
+impl StokesSolver {
+    /// Diagnostic: `int_S T(x - x0) . n dS` at every collocation point `x0` with the same
+    /// plans as the operator (exactly `-4 pi I` for a closed smooth surface).
+    pub fn stresslet_flux(&self, ctrl: &[Point]) -> Vec<Matrix3<f64>> {
+        let prep = Prepared::new(self, ctrl);
+        let mesh = self.surface.mesh();
+        let near_factor = self.params.quadrature.near_factor;
+        (0..prep.collocation.len())
+            .into_par_iter()
+            .map(|k| {
+                let mut sum = Matrix3::zeros();
+                for (e, tri) in mesh.triangles().iter().enumerate() {
+                    let g = &prep.geo[e][prep.slot(k, e, tri, near_factor)];
+                    for (x, ds) in g.x.iter().zip(&g.ds) {
+                        sum += stresslet_normal(&(x - prep.collocation[k]), ds);
+                    }
+                }
+                sum
+            })
+            .collect()
+    }
+}
+
+fn flatten(v: &[Point]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+}
+
+fn unflatten(v: &[f64]) -> Vec<Point> {
+    v.chunks(3).map(|c| Point::new(c[0], c[1], c[2])).collect()
+}
+
+impl StokesOperator<'_> {
+    /// The viscosity ratio.
+    pub fn lambda(&self) -> f64 {
+        self.lambda
+    }
+
+    /// Velocity of the membrane for the force density with control coefficients `force`
+    /// (`f = sum N_i q_i`, the force per area the membrane exerts on the fluid) in the
+    /// background flow `flow`.
+    pub fn velocity(
+        &self,
+        force: &[Point],
+        flow: &BackgroundFlow,
+    ) -> Result<Velocity, StokesError> {
+        let n = self.collocation.len();
+        if force.len() != n {
+            return Err(StokesError::WrongCount {
+                got: force.len(),
+                expected: n,
+            });
+        }
+        let mut rhs = self.single.mul_vec(&flatten(force));
+        for (k, y) in self.collocation.iter().enumerate() {
+            let u = flow.velocity(y);
+            for a in 0..3 {
+                rhs[dof(k, a)] += u[a];
+            }
+        }
+        let limit = self.solver.limit();
+        let gmres_params = match self.solver.params.solve {
+            SolveMethod::Gmres {
+                rel_tol,
+                restart,
+                max_iterations,
+            } => GmresParams {
+                rel_tol,
+                restart,
+                max_iterations,
+            },
+            SolveMethod::Lu => GmresParams {
+                rel_tol: 1e-13,
+                ..GmresParams::default()
+            },
+        };
+        let (x, iterations) = match &self.system {
+            System::Lu(lu) => (lu.solve(&rhs), 0),
+            System::Dense(a) => {
+                let mut x = rhs.clone();
+                let rep = gmres(
+                    |v, out| out.copy_from_slice(&a.mul_vec(v)),
+                    &rhs,
+                    &mut x,
+                    &gmres_params,
+                )?;
+                (x, rep.iterations)
+            }
+            System::Limit => {
+                let mut x = rhs.clone();
+                let op = |v: &[f64], out: &mut [f64]| {
+                    let p = limit.apply(&unflatten(v));
+                    out.copy_from_slice(&flatten(&p));
+                };
+                let rep = gmres(op, &rhs, &mut x, &gmres_params)?;
+                (x, rep.iterations)
+            }
+        };
+        let control = unflatten(&x);
+        if let Some(index) = control
+            .iter()
+            .position(|p| !p.iter().all(|v| v.is_finite()))
+        {
+            return Err(StokesError::NonFinite { index });
+        }
+        let collocation = limit.apply(&control);
+        Ok(Velocity {
+            control,
+            collocation,
+            iterations,
+        })
+    }
+}

@@ -1,0 +1,271 @@
+//! Geometry-independent quadrature plans of the boundary integrals, tabulated once per
+//! surface: for every element a regular plan, a near-singular plan, and one singular plan
+//! per corner (for collocation at that corner's limit point).
+//!
+//! - regular: a fixed triangle rule;
+//! - near-singular: the element split uniformly `4^near_splits` times, the rule on each part;
+//! - singular at corner c: the element split recursively towards c (`singular_depth`
+//!   levels; at a valence-5 corner these parts are exactly the polynomial rings of the
+//!   patch), a rule on the three outer parts of each level and a Duffy rule (exact for
+//!   `polynomial / r` at its vertex) on the remaining corner triangle.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::mesh::Point;
+use crate::quadrature::{QuadratureError, TriangleRule};
+use crate::surface::LoopSurface;
+
+/// Quadrature choices of the boundary integrals (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StokesQuadParams {
+    /// Degree of the regular rule. Default 5 (7 points).
+    pub far_degree: usize,
+    /// Uniform 1-to-4 splits of a near-singular element. Default 2 (16 parts).
+    pub near_splits: usize,
+    /// Degree of the rule on each near part. Default 5.
+    pub near_degree: usize,
+    /// An element is near-singular for a collocation point closer than `near_factor` times
+    /// the element diameter to its centre. Default 2.
+    pub near_factor: f64,
+    /// Recursive splits towards a singular corner. Default 4.
+    pub singular_depth: usize,
+    /// Degree of the rule on the outer parts of each singular level. Default 6.
+    pub singular_degree: usize,
+    /// Duffy rule order on the final corner triangle (`n x n` points). Default 6.
+    pub duffy_order: usize,
+}
+
+impl Default for StokesQuadParams {
+    fn default() -> Self {
+        Self {
+            far_degree: 5,
+            near_splits: 2,
+            near_degree: 5,
+            near_factor: 2.0,
+            singular_depth: 4,
+            singular_degree: 6,
+            duffy_order: 6,
+        }
+    }
+}
+
+/// Quadrature points of one plan on one element, with the basis tabulated.
+#[derive(Clone, Debug, Default)]
+pub struct Plan {
+    /// Reference-triangle weights (the plan's weights sum to 1/2).
+    pub weights: Vec<f64>,
+    /// `basis[q * 3 * m + 3 * i + d]`: `N_i` (d = 0), `dN_i/dxi` (1), `dN_i/deta` (2) of the
+    /// element's `m` control points at point `q`.
+    pub basis: Vec<f64>,
+}
+
+/// All plans of one element.
+#[derive(Clone, Debug)]
+pub struct ElementPlans {
+    /// Control points influencing the element.
+    pub indices: Vec<usize>,
+    pub far: Plan,
+    pub near: Plan,
+    /// `singular[c]`: collocation at element corner `c`.
+    pub singular: [Plan; 3],
+}
+
+/// Points and weights of each plan on the reference triangle.
+struct PlanPoints {
+    far: Vec<([f64; 2], f64)>,
+    near: Vec<([f64; 2], f64)>,
+    singular: [Vec<([f64; 2], f64)>; 3],
+}
+
+fn collect(rule: &TriangleRule, out: &mut Vec<([f64; 2], f64)>) {
+    out.extend(
+        rule.points
+            .iter()
+            .copied()
+            .zip(rule.weights.iter().copied()),
+    );
+}
+
+fn mid(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]
+}
+
+impl PlanPoints {
+    fn new(p: &StokesQuadParams) -> Result<Self, QuadratureError> {
+        let far_rule = TriangleRule::with_degree(p.far_degree)?;
+        let near_rule = TriangleRule::with_degree(p.near_degree)?;
+        let piece_rule = TriangleRule::with_degree(p.singular_degree)?;
+        let duffy = TriangleRule::duffy(p.duffy_order.max(1));
+        let mut far = Vec::new();
+        collect(&far_rule, &mut far);
+        let mut tris = vec![[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]];
+        for _ in 0..p.near_splits {
+            tris = tris
+                .into_iter()
+                .flat_map(|[a, b, c]| {
+                    let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
+                    [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]]
+                })
+                .collect();
+        }
+        let mut near = Vec::new();
+        for t in tris {
+            collect(&near_rule.mapped(t), &mut near);
+        }
+        let corners = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
+        let singular = [0, 1, 2].map(|c| {
+            let mut pts = Vec::new();
+            let a = corners[c];
+            let (mut b, mut d) = (corners[(c + 1) % 3], corners[(c + 2) % 3]);
+            for _ in 0..p.singular_depth {
+                let (ab, bd, da) = (mid(a, b), mid(b, d), mid(d, a));
+                for t in [[ab, b, bd], [da, bd, d], [ab, bd, da]] {
+                    collect(&piece_rule.mapped(t), &mut pts);
+                }
+                b = ab;
+                d = da;
+            }
+            collect(&duffy.mapped([a, b, d]), &mut pts);
+            pts
+        });
+        Ok(Self {
+            far,
+            near,
+            singular,
+        })
+    }
+}
+
+/// Tabulates `points` on `element`: the union of the control points involved and the basis.
+fn tabulate(surface: &LoopSurface, element: usize, sets: [&[([f64; 2], f64)]; 5]) -> ElementPlans {
+    let bases: Vec<Vec<_>> = sets
+        .iter()
+        .map(|set| {
+            set.iter()
+                .map(|&([xi, eta], _)| {
+                    surface
+                        .basis(element, xi, eta)
+                        .expect("plan points lie inside the element, away from corners")
+                })
+                .collect()
+        })
+        .collect();
+    let mut indices: Vec<usize> = Vec::new();
+    for b in bases.iter().flatten() {
+        for &i in &b.indices {
+            if !indices.contains(&i) {
+                indices.push(i);
+            }
+        }
+    }
+    let m = indices.len();
+    let mut plans: Vec<Plan> = sets
+        .iter()
+        .zip(&bases)
+        .map(|(set, bs)| {
+            let mut plan = Plan {
+                weights: set.iter().map(|&(_, w)| w).collect(),
+                basis: vec![0.0; set.len() * 3 * m],
+            };
+            for (q, b) in bs.iter().enumerate() {
+                for (k, &i) in b.indices.iter().enumerate() {
+                    let slot = indices.iter().position(|&x| x == i).unwrap();
+                    let base = q * 3 * m + 3 * slot;
+                    plan.basis[base] = b.value[k];
+                    plan.basis[base + 1] = b.d1[0][k];
+                    plan.basis[base + 2] = b.d1[1][k];
+                }
+            }
+            plan
+        })
+        .collect();
+    let s2 = plans.pop().unwrap();
+    let s1 = plans.pop().unwrap();
+    let s0 = plans.pop().unwrap();
+    let near = plans.pop().unwrap();
+    let far = plans.pop().unwrap();
+    ElementPlans {
+        indices,
+        far,
+        near,
+        singular: [s0, s1, s2],
+    }
+}
+
+/// The plans of every element of a surface.
+#[derive(Clone, Debug)]
+pub struct StokesRules {
+    pub params: StokesQuadParams,
+    pub elements: Vec<ElementPlans>,
+}
+
+impl StokesRules {
+    /// Tabulates all plans (in parallel over elements).
+    pub fn new(surface: &LoopSurface, params: StokesQuadParams) -> Result<Self, QuadratureError> {
+        let pts = PlanPoints::new(&params)?;
+        let elements = (0..surface.n_elements())
+            .into_par_iter()
+            .map(|e| {
+                tabulate(
+                    surface,
+                    e,
+                    [
+                        &pts.far,
+                        &pts.near,
+                        &pts.singular[0],
+                        &pts.singular[1],
+                        &pts.singular[2],
+                    ],
+                )
+            })
+            .collect();
+        Ok(Self { params, elements })
+    }
+}
+
+/// Geometry of one plan for one state: positions and vector area elements `n |a1 x a2| w`.
+#[derive(Clone, Debug, Default)]
+pub struct PlanGeometry {
+    pub x: Vec<Point>,
+    pub ds: Vec<Point>,
+}
+
+impl Plan {
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.weights.len()
+    }
+
+    /// Whether the plan has no points.
+    pub fn is_empty(&self) -> bool {
+        self.weights.is_empty()
+    }
+
+    /// `N_i` of local control point `i` at point `q` (`m` local control points).
+    #[inline]
+    pub fn value(&self, q: usize, i: usize, m: usize) -> f64 {
+        self.basis[q * 3 * m + 3 * i]
+    }
+
+    /// Positions and vector area elements for control points `ctrl` (global indexing).
+    pub fn geometry(&self, indices: &[usize], ctrl: &[Point]) -> PlanGeometry {
+        let m = indices.len();
+        let mut g = PlanGeometry {
+            x: Vec::with_capacity(self.len()),
+            ds: Vec::with_capacity(self.len()),
+        };
+        for (q, &w) in self.weights.iter().enumerate() {
+            let (mut x, mut a1, mut a2) = (Point::zeros(), Point::zeros(), Point::zeros());
+            for (i, &gi) in indices.iter().enumerate() {
+                let b = &self.basis[q * 3 * m + 3 * i..q * 3 * m + 3 * i + 3];
+                x += b[0] * ctrl[gi];
+                a1 += b[1] * ctrl[gi];
+                a2 += b[2] * ctrl[gi];
+            }
+            g.x.push(x);
+            g.ds.push(a1.cross(&a2) * w);
+        }
+        g
+    }
+}

@@ -1,0 +1,241 @@
+//! The boundary integral solver against exact Stokes solutions on spheres.
+
+mod common;
+
+use std::f64::consts::PI;
+
+use common::rate;
+use rbcflow::mesh::Point;
+use rbcflow::shapes::{Axis, Shape, ShapeKind, ShapeSpec};
+use rbcflow::stokes::{BackgroundFlow, SolveMethod, StokesParams, StokesSolver};
+use rbcflow::tabulate::{QuadratureParams, Tabulation};
+
+fn sphere(level: usize) -> Shape {
+    ShapeSpec {
+        kind: ShapeKind::Sphere,
+        axis: Axis::Z,
+        level,
+    }
+    .build()
+    .unwrap()
+}
+
+/// Control coefficients of a vector field given at the limit points (interpolation).
+fn coefficients(shape: &Shape, f: impl Fn(&Point, &Point) -> Point) -> Vec<Point> {
+    let limit = shape.surface.limit();
+    let x = limit.positions(&shape.control);
+    let n = limit.normals(&shape.control);
+    let values: Vec<Point> = x.iter().zip(&n).map(|(x, n)| f(x, n)).collect();
+    limit.fit(&values).unwrap()
+}
+
+fn max_norm(v: &[Point]) -> f64 {
+    v.iter().map(|p| p.norm()).fold(0.0, f64::max)
+}
+
+/// `PV int T.n dS = -4 pi I` at every collocation point, with the operator's quadrature.
+#[test]
+fn stresslet_identity_on_the_sphere() {
+    let mut errs = Vec::new();
+    for level in [1, 2, 3] {
+        let s = sphere(level);
+        let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+        let flux = solver.stresslet_flux(&s.control);
+        let err = flux
+            .iter()
+            .map(|m| (m + nalgebra::Matrix3::identity() * 4.0 * PI).norm() / (4.0 * PI))
+            .fold(0.0, f64::max);
+        println!("level {level}: max |int T.n dS + 4 pi I| / 4 pi = {err:.2e}");
+        errs.push(err);
+    }
+    assert!(errs[2] < errs[0] && errs[2] < 1e-3, "{errs:?}");
+}
+
+/// The single layer of the normal vanishes on a closed surface.
+#[test]
+fn single_layer_of_the_normal_vanishes() {
+    let mut errs = Vec::new();
+    for level in [1, 2, 3] {
+        let s = sphere(level);
+        let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+        let op = solver.operator(&s.control, 1.0).unwrap();
+        let q = coefficients(&s, |_, n| *n);
+        let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
+        // Scale: the single layer of a unit density is of order a/(8 pi) * 16 pi/3 = 2/3.
+        let err = max_norm(&v.collocation) / (2.0 / 3.0);
+        println!("level {level}: max |S n| relative = {err:.2e}");
+        errs.push(err);
+    }
+    let r = rate(&[0.5, 0.25, 0.125], &errs);
+    println!("rate {r:.2}");
+    assert!(errs[2] < 1e-3 && r > 1.5, "{errs:?}");
+}
+
+/// A sphere under the uniform traction 3U/(2a) translates with U (single layer, lambda = 1).
+#[test]
+fn translating_sphere_moves_with_u() {
+    let u = Point::new(0.3, -0.2, 1.0);
+    let mut errs = Vec::new();
+    for level in [1, 2, 3] {
+        let s = sphere(level);
+        let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+        let op = solver.operator(&s.control, 1.0).unwrap();
+        let q = coefficients(&s, |_, _| u * 1.5);
+        let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
+        let err = v
+            .collocation
+            .iter()
+            .map(|w| (w - u).norm())
+            .fold(0.0, f64::max)
+            / u.norm();
+        println!("level {level}: max |u - U|/|U| = {err:.2e}");
+        errs.push(err);
+    }
+    let r = rate(&[0.5, 0.25, 0.125], &errs);
+    println!("rate {r:.2}");
+    assert!(errs[2] < 1e-3 && r > 1.5, "{errs:?}");
+}
+
+/// A force-free membrane of any viscosity ratio is carried by a uniform flow and by a rigid
+/// rotation.
+#[test]
+fn rigid_motions_carry_a_force_free_membrane() {
+    let s = ShapeSpec {
+        kind: ShapeKind::Biconcave,
+        axis: Axis::X,
+        level: 2,
+    }
+    .build()
+    .unwrap();
+    let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+    let zero = vec![Point::zeros(); s.control.len()];
+    let flows = [
+        BackgroundFlow::Uniform {
+            velocity: [0.1, 0.5, -0.3],
+        },
+        BackgroundFlow::Rotation {
+            omega: [0.2, -0.4, 0.7],
+        },
+    ];
+    for lambda in [0.1, 1.0, 6.67] {
+        let op = solver.operator(&s.control, lambda).unwrap();
+        for flow in &flows {
+            let v = op.velocity(&zero, flow).unwrap();
+            let err = v
+                .collocation
+                .iter()
+                .zip(&op.collocation)
+                .map(|(w, y)| (w - flow.velocity(y)).norm())
+                .fold(0.0, f64::max);
+            println!("lambda {lambda}, {flow:?}: max error {err:.2e}");
+            assert!(err < 1e-10, "{err}");
+        }
+    }
+}
+
+/// Hadamard-Rybczynski: a spherical drop of radius a and viscosity ratio lambda, on which the
+/// membrane exerts the force density (3/(4 pi a^3)) (F.x) n (net force F), has normal surface
+/// velocity U.n with U = F (1 + lambda)/(2 pi a (2 + 3 lambda)).
+#[test]
+fn hadamard_rybczynski_drop() {
+    let force = Point::new(0.0, 0.0, 1.0);
+    println!("lambda  level  max |u.n - U.n|/|U|");
+    for lambda in [0.1, 1.0, 5.0] {
+        let mut errs = Vec::new();
+        for level in [1, 2, 3] {
+            let s = sphere(level);
+            let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+            let op = solver.operator(&s.control, lambda).unwrap();
+            let q = coefficients(&s, |x, n| n * (3.0 / (4.0 * PI) * force.dot(x)));
+            let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
+            let u = force * ((1.0 + lambda) / (2.0 * PI * (2.0 + 3.0 * lambda)));
+            let normals = s.surface.limit().normals(&s.control);
+            let err = v
+                .collocation
+                .iter()
+                .zip(&normals)
+                .map(|(w, n)| (w.dot(n) - u.dot(n)).abs())
+                .fold(0.0, f64::max)
+                / u.norm();
+            println!("{lambda:6}  {level:5}  {err:.3e}");
+            errs.push(err);
+        }
+        let r = rate(&[0.5, 0.25, 0.125], &errs);
+        println!("lambda {lambda}: rate {r:.2}");
+        assert!(errs[2] < 1e-3 && r > 1.5, "lambda {lambda}: {errs:?}");
+    }
+}
+
+/// A very viscous sphere (lambda = 1e3) in simple shear rotates with angular velocity -1/2
+/// about z (half the vorticity): omega = 3/(8 pi a^4) int x x u dS.
+#[test]
+fn viscous_sphere_rotates_at_half_the_shear_rate() {
+    let s = sphere(3);
+    let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+    let op = solver.operator(&s.control, 1e3).unwrap();
+    let zero = vec![Point::zeros(); s.control.len()];
+    let v = op
+        .velocity(&zero, &BackgroundFlow::Shear { rate: 1.0 })
+        .unwrap();
+    let tab = Tabulation::new(&s.surface, QuadratureParams::default()).unwrap();
+    let mut omega = Point::zeros();
+    for row in &tab.elements {
+        for q in row {
+            let p = q.basis.point(&s.control);
+            let u = q.basis.point(&v.control).x;
+            omega += p.x.cross(&u) * (q.weight * p.jacobian());
+        }
+    }
+    omega *= 3.0 / (8.0 * PI);
+    println!("omega = {omega:?} (exact (0, 0, -0.5))");
+    assert!((omega - Point::new(0.0, 0.0, -0.5)).norm() < 1e-3);
+}
+
+/// For lambda across the paper's range, the solve converges (LU and GMRES agree) and the
+/// enclosed-volume rate int u.n dS is near zero, on a loaded biconcave shape.
+#[test]
+fn volume_is_conserved_for_all_viscosity_ratios() {
+    let s = ShapeSpec {
+        kind: ShapeKind::Biconcave,
+        axis: Axis::Z,
+        level: 2,
+    }
+    .build()
+    .unwrap();
+    // A smooth self-equilibrated load: f = (x.e)^2 n minus its mean normal part.
+    let q = coefficients(&s, |x, n| n * (x.x * x.x - 0.5 * x.z));
+    let tab = Tabulation::new(&s.surface, QuadratureParams::default()).unwrap();
+    let gm = StokesParams {
+        solve: SolveMethod::Gmres {
+            rel_tol: 1e-12,
+            restart: 60,
+            max_iterations: 600,
+        },
+        ..StokesParams::default()
+    };
+    let lu_solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+    let gm_solver = StokesSolver::new(&s.surface, gm).unwrap();
+    for lambda in [0.1, 0.4, 1.0, 6.67, 100.0] {
+        let v = lu_solver
+            .operator(&s.control, lambda)
+            .unwrap()
+            .velocity(&q, &BackgroundFlow::Shear { rate: 0.5 })
+            .unwrap();
+        let w = gm_solver
+            .operator(&s.control, lambda)
+            .unwrap()
+            .velocity(&q, &BackgroundFlow::Shear { rate: 0.5 })
+            .unwrap();
+        let flux = tab.integrate_vector_flux(&s.control, &v.control);
+        let scale = max_norm(&v.collocation) * 4.0 * PI;
+        let diff = v
+            .control
+            .iter()
+            .zip(&w.control)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        println!("lambda {lambda}: volume rate / (max|u| 4 pi) = {:.2e}, GMRES iterations {}, |U_lu - U_gmres| {diff:.1e}", flux / scale, w.iterations);
+        assert!((flux / scale).abs() < 1e-3);
+        assert!(diff < 1e-9 * max_norm(&v.control));
+    }
+}
