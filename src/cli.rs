@@ -10,7 +10,7 @@ use serde_json::json;
 use rbcflow::io::vtu::{write_vtu, TriangleSurface};
 use rbcflow::measures::Measures;
 use rbcflow::sample::sample;
-use rbcflow::shapes::{Axis, ShapeKind, ShapeSpec};
+use rbcflow::shapes::{Axis, ShapeKind, ShapeSpec, MAX_LEVEL};
 use rbcflow::tabulate::{QuadratureParams, Tabulation};
 
 /// Errors of the command line, with the offending value.
@@ -31,6 +31,23 @@ pub struct Cli {
 enum Command {
     /// Build a shape, print its measures as one JSON object, optionally export a VTU.
     Shape(ShapeArgs),
+    /// Measure cost and accuracy; one JSON object per line.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// One velocity evaluation (assembly + solve) of the Hadamard-Rybczynski drop, for
+    /// lambda = 1 and lambda = 5, with LU and GMRES.
+    Stokes {
+        /// Subdivision levels, comma separated (each 0..=6).
+        #[arg(long, value_delimiter = ',', default_value = "2,3")]
+        levels: Vec<usize>,
+        /// Viscosity ratios, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "1,5")]
+        lambdas: Vec<f64>,
+    },
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -78,6 +95,7 @@ const MAX_TOTAL_LEVEL: usize = 8;
 pub fn run(cli: Cli) -> CliResult {
     match cli.command {
         Command::Shape(args) => shape(args),
+        Command::Bench(BenchCommand::Stokes { levels, lambdas }) => bench_stokes(&levels, &lambdas),
     }
 }
 
@@ -161,5 +179,36 @@ fn shape(args: ShapeArgs) -> CliResult {
         "refine": args.refine,
     });
     println!("{report}");
+    Ok(())
+}
+
+fn bench_stokes(levels: &[usize], lambdas: &[f64]) -> CliResult {
+    use rbcflow::bench::stokes::drop_bench;
+    use rbcflow::stokes::SolveMethod;
+    for &level in levels {
+        if level > MAX_LEVEL {
+            return Err(
+                format!("--levels {level} is out of range (allowed 0..={MAX_LEVEL})").into(),
+            );
+        }
+    }
+    let gmres = SolveMethod::Gmres {
+        rel_tol: 1e-10,
+        restart: 100,
+        max_iterations: 1000,
+    };
+    for &level in levels {
+        for &lambda in lambdas {
+            let methods: &[SolveMethod] = if lambda == 1.0 {
+                &[SolveMethod::Lu]
+            } else {
+                &[SolveMethod::Lu, gmres]
+            };
+            for &m in methods {
+                let rec = drop_bench(level, lambda, m)?;
+                println!("{}", serde_json::to_string(&rec)?);
+            }
+        }
+    }
     Ok(())
 }

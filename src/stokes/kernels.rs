@@ -9,23 +9,54 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-/// Stokeslet `G(r) = I/|r| + r r^T/|r|^3` (symmetric).
+/// A symmetric 3x3 matrix as `(xx, xy, xz, yy, yz, zz)`.
+pub type Sym3 = [f64; 6];
+
+/// `r r^T` in symmetric form.
 #[inline]
-pub fn stokeslet(r: &Vector3<f64>) -> Matrix3<f64> {
+fn outer(r: &Vector3<f64>) -> Sym3 {
+    [
+        r.x * r.x,
+        r.x * r.y,
+        r.x * r.z,
+        r.y * r.y,
+        r.y * r.z,
+        r.z * r.z,
+    ]
+}
+
+/// Stokeslet times a weight, `w G(r) = w (I/|r| + r r^T/|r|^3)`, and stresslet contracted
+/// with a vector area element, `T_ijk dS_k = -6 r_i r_j (r . dS)/|r|^5`, both symmetric, from
+/// one evaluation of `|r|` (the assembly's inner loop).
+#[inline]
+pub fn kernels_sym(r: &Vector3<f64>, ds: &Vector3<f64>) -> (Sym3, Sym3) {
     let d2 = r.norm_squared();
-    let d = d2.sqrt();
-    let inv = 1.0 / d;
+    let inv = 1.0 / d2.sqrt();
     let inv3 = inv / d2;
-    Matrix3::from_diagonal_element(inv) + r * r.transpose() * inv3
+    let w = ds.norm();
+    let rr = outer(r);
+    let c = -6.0 * r.dot(ds) * inv3 * inv * inv;
+    let mut g: Sym3 = std::array::from_fn(|j| w * inv3 * rr[j]);
+    for j in [0, 3, 5] {
+        g[j] += w * inv;
+    }
+    (g, std::array::from_fn(|j| c * rr[j]))
+}
+
+/// The full matrix of a [`Sym3`].
+pub fn full(m: &Sym3) -> Matrix3<f64> {
+    Matrix3::new(m[0], m[1], m[2], m[1], m[3], m[4], m[2], m[4], m[5])
+}
+
+/// Stokeslet `G(r) = I/|r| + r r^T/|r|^3` (symmetric).
+pub fn stokeslet(r: &Vector3<f64>) -> Matrix3<f64> {
+    full(&kernels_sym(r, &Vector3::new(0.0, 0.0, 1.0)).0)
 }
 
 /// Stresslet contracted with a normal: `K_ij = T_ijk n_k = -6 r_i r_j (r . n)/|r|^5`
 /// (symmetric), so that the double layer of `u` is `int K^T u dS = int K u dS`.
-#[inline]
 pub fn stresslet_normal(r: &Vector3<f64>, n: &Vector3<f64>) -> Matrix3<f64> {
-    let d2 = r.norm_squared();
-    let d5 = d2 * d2 * d2.sqrt();
-    r * r.transpose() * (-6.0 * r.dot(n) / d5)
+    full(&kernels_sym(r, n).1)
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::flow::BackgroundFlow;
-use super::kernels::{stokeslet, stresslet_normal};
+use super::kernels::{full, kernels_sym, stresslet_normal};
 use super::rules::{PlanGeometry, StokesQuadParams, StokesRules};
 use crate::linalg::{gmres, CsrMatrix, DenseLu, DenseMatrix, GmresError, GmresParams};
 use crate::mesh::Point;
@@ -159,6 +159,18 @@ impl Prepared {
     }
 }
 
+/// Adds `scale * M` (symmetric, 6 components) to the 3x3 block of column point `i` in a
+/// block row of 3 rows of length `width`.
+#[inline]
+fn scatter_symmetric(rows: &mut [f64], width: usize, i: usize, m: &[f64; 6], scale: f64) {
+    let full = [[m[0], m[1], m[2]], [m[1], m[3], m[4]], [m[2], m[4], m[5]]];
+    for (a, row) in full.iter().enumerate() {
+        for (b, v) in row.iter().enumerate() {
+            rows[a * width + dof(i, b)] += scale * v;
+        }
+    }
+}
+
 /// Flat index of component `a` of control point `i`.
 #[inline]
 fn dof(i: usize, a: usize) -> usize {
@@ -217,7 +229,9 @@ impl StokesSolver {
                 } else {
                     Vec::new()
                 };
-                let mut ksum = Matrix3::zeros();
+                let mut ksum6 = [0.0; 6];
+                let mut local_s: Vec<[f64; 6]> = Vec::new();
+                let mut local_d: Vec<[f64; 6]> = Vec::new();
                 for (e, tri) in mesh.triangles().iter().enumerate() {
                     let plans = &self.rules.elements[e];
                     let slot = prep.slot(k, e, tri, near_factor);
@@ -228,35 +242,40 @@ impl StokesSolver {
                     };
                     let g = &prep.geo[e][slot];
                     let m = plans.indices.len();
+                    // Accumulate per element in symmetric form (xx, xy, xz, yy, yz, zz),
+                    // then scatter once.
+                    local_s.clear();
+                    local_s.resize(m, [0.0; 6]);
+                    local_d.clear();
+                    local_d.resize(m, [0.0; 6]);
                     for q in 0..plan.len() {
-                        let r = g.x[q] - y;
-                        let gq = stokeslet(&r) * g.ds[q].norm();
-                        let kq = if with_double {
-                            stresslet_normal(&r, &g.ds[q])
-                        } else {
-                            Matrix3::zeros()
-                        };
-                        ksum += kq;
-                        for (i, &gi) in plans.indices.iter().enumerate() {
-                            let ni = plan.value(q, i, m);
-                            if ni == 0.0 {
-                                continue;
+                        let (g6, k6) = kernels_sym(&(g.x[q] - y), &g.ds[q]);
+                        if with_double {
+                            for j in 0..6 {
+                                ksum6[j] += k6[j];
                             }
-                            for a in 0..3 {
-                                for b in 0..3 {
-                                    s_row[a * width + dof(gi, b)] += ni * gq[(a, b)];
-                                }
+                        }
+                        let row = &plan.basis[q * 3 * m..(q + 1) * 3 * m];
+                        for i in 0..m {
+                            let ni = row[3 * i];
+                            for j in 0..6 {
+                                local_s[i][j] += ni * g6[j];
                             }
                             if with_double {
-                                for a in 0..3 {
-                                    for b in 0..3 {
-                                        d_row[a * width + dof(gi, b)] += ni * kq[(a, b)];
-                                    }
+                                for j in 0..6 {
+                                    local_d[i][j] += ni * k6[j];
                                 }
                             }
                         }
                     }
+                    for (i, &gi) in plans.indices.iter().enumerate() {
+                        scatter_symmetric(&mut s_row, width, gi, &local_s[i], 1.0);
+                        if with_double {
+                            scatter_symmetric(&mut d_row, width, gi, &local_d[i], 1.0);
+                        }
+                    }
                 }
+                let ksum = full(&ksum6);
                 let scale = 1.0 / (8.0 * PI);
                 s_row.iter_mut().for_each(|v| *v *= scale);
                 if with_double {
