@@ -239,3 +239,43 @@ fn volume_is_conserved_for_all_viscosity_ratios() {
         assert!(diff < 1e-9 * max_norm(&v.control));
     }
 }
+
+/// Near-singular integration: at points a distance 0.01 inside and outside the unit sphere
+/// (level 2: elements about 0.6 across, so 60 times closer than an element's size),
+/// `int T.n dS` is `-8 pi I` inside and 0 outside. The fixed 16-part near plan cannot resolve
+/// the kernel there; the adaptive split (default) can.
+#[test]
+fn adaptive_quadrature_resolves_near_singular_points() {
+    let s = sphere(2);
+    let dirs = s.surface.limit().positions(&s.control);
+    // Points above element centres and above vertices.
+    let mut probes = Vec::new();
+    for d in dirs.iter().step_by(7) {
+        probes.push(d.normalize());
+    }
+    for e in (0..s.surface.n_elements()).step_by(11) {
+        probes.push(
+            s.surface
+                .evaluate(&s.control, e, 0.3, 0.3)
+                .unwrap()
+                .x
+                .normalize(),
+        );
+    }
+    let mut errs = Vec::new();
+    for adaptive_factor in [0.0, 0.75] {
+        let mut params = StokesParams::default();
+        params.quadrature.adaptive_factor = adaptive_factor;
+        let solver = StokesSolver::new(&s.surface, params).unwrap();
+        let mut worst = 0.0f64;
+        for (scale, exact) in [(0.99, -8.0 * PI), (1.01, 0.0)] {
+            let pts: Vec<Point> = probes.iter().map(|p| p * scale).collect();
+            for m in solver.stresslet_flux_at(&s.control, &pts) {
+                worst = worst.max((m - nalgebra::Matrix3::identity() * exact).norm() / (8.0 * PI));
+            }
+        }
+        println!("adaptive_factor {adaptive_factor}: max |int T.n dS - exact|/8 pi at distance 0.01 = {worst:.2e}");
+        errs.push(worst);
+    }
+    assert!(errs[1] < 0.1 * errs[0] && errs[1] < 1e-2, "{errs:?}");
+}

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::flow::BackgroundFlow;
-use super::kernels::{full, kernels_sym, stresslet_normal};
+use super::kernels::{full, kernels_sym};
 use super::rules::{PlanGeometry, StokesQuadParams, StokesRules};
 use crate::linalg::{gmres, CsrMatrix, DenseLu, DenseMatrix, GmresError, GmresParams};
 use crate::mesh::Point;
@@ -144,17 +144,54 @@ impl Prepared {
         }
     }
 
-    /// Plan slot for collocation point `k` on element `e` (triangle `tri`): 0 far,
-    /// 1 near, 2 + c singular at corner c.
-    fn slot(&self, k: usize, e: usize, tri: &[usize; 3], near_factor: f64) -> usize {
-        match tri.iter().position(|&v| v == k) {
+    /// Plan slot for point `y` on element `e` (triangle `tri`), `y` being the limit point
+    /// of control vertex `vertex` if given: 0 far, 1 near, 2 + c singular at corner c.
+    fn slot(
+        &self,
+        y: &Point,
+        vertex: Option<usize>,
+        e: usize,
+        tri: &[usize; 3],
+        near_factor: f64,
+    ) -> usize {
+        match vertex.and_then(|k| tri.iter().position(|&v| v == k)) {
             Some(c) => 2 + c,
-            None if (self.collocation[k] - self.spheres[e].0).norm()
-                < near_factor * self.spheres[e].1 =>
-            {
-                1
-            }
+            None if (y - self.spheres[e].0).norm() < near_factor * self.spheres[e].1 => 1,
             None => 0,
+        }
+    }
+}
+
+/// Accumulates the single- and double-layer contributions of one element's quadrature
+/// points (geometry `g`, basis values `value(q, i)` of its local control points) seen from
+/// collocation point `y`, per local control point in symmetric form, and the stresslet
+/// flux for the singularity subtraction.
+fn accumulate(
+    g: &PlanGeometry,
+    value: impl Fn(usize, usize) -> f64,
+    y: &Point,
+    with_double: bool,
+    local_s: &mut [[f64; 6]],
+    local_d: &mut [[f64; 6]],
+    ksum6: &mut [f64; 6],
+) {
+    for q in 0..g.x.len() {
+        let (g6, k6) = kernels_sym(&(g.x[q] - y), &g.ds[q]);
+        if with_double {
+            for j in 0..6 {
+                ksum6[j] += k6[j];
+            }
+        }
+        for (i, (ls, ld)) in local_s.iter_mut().zip(local_d.iter_mut()).enumerate() {
+            let ni = value(q, i);
+            for j in 0..6 {
+                ls[j] += ni * g6[j];
+            }
+            if with_double {
+                for j in 0..6 {
+                    ld[j] += ni * k6[j];
+                }
+            }
         }
     }
 }
@@ -215,66 +252,13 @@ impl StokesSolver {
             });
         }
         let prep = Prepared::new(self, ctrl);
-        let mesh = self.surface.mesh();
         let with_double = lambda != 1.0;
-        let near_factor = self.params.quadrature.near_factor;
         let width = 3 * n;
         let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..n)
             .into_par_iter()
             .map(|k| {
-                let y = prep.collocation[k];
-                let mut s_row = vec![0.0; 3 * width];
-                let mut d_row = if with_double {
-                    vec![0.0; 3 * width]
-                } else {
-                    Vec::new()
-                };
-                let mut ksum6 = [0.0; 6];
-                let mut local_s: Vec<[f64; 6]> = Vec::new();
-                let mut local_d: Vec<[f64; 6]> = Vec::new();
-                for (e, tri) in mesh.triangles().iter().enumerate() {
-                    let plans = &self.rules.elements[e];
-                    let slot = prep.slot(k, e, tri, near_factor);
-                    let plan = match slot {
-                        0 => &plans.far,
-                        1 => &plans.near,
-                        s => &plans.singular[s - 2],
-                    };
-                    let g = &prep.geo[e][slot];
-                    let m = plans.indices.len();
-                    // Accumulate per element in symmetric form (xx, xy, xz, yy, yz, zz),
-                    // then scatter once.
-                    local_s.clear();
-                    local_s.resize(m, [0.0; 6]);
-                    local_d.clear();
-                    local_d.resize(m, [0.0; 6]);
-                    for q in 0..plan.len() {
-                        let (g6, k6) = kernels_sym(&(g.x[q] - y), &g.ds[q]);
-                        if with_double {
-                            for j in 0..6 {
-                                ksum6[j] += k6[j];
-                            }
-                        }
-                        let row = &plan.basis[q * 3 * m..(q + 1) * 3 * m];
-                        for i in 0..m {
-                            let ni = row[3 * i];
-                            for j in 0..6 {
-                                local_s[i][j] += ni * g6[j];
-                            }
-                            if with_double {
-                                for j in 0..6 {
-                                    local_d[i][j] += ni * k6[j];
-                                }
-                            }
-                        }
-                    }
-                    for (i, &gi) in plans.indices.iter().enumerate() {
-                        scatter_symmetric(&mut s_row, width, gi, &local_s[i], 1.0);
-                        if with_double {
-                            scatter_symmetric(&mut d_row, width, gi, &local_d[i], 1.0);
-                        }
-                    }
-                }
+                let (mut s_row, mut d_row, ksum6) =
+                    self.raw_row(&prep, ctrl, prep.collocation[k], Some(k), with_double);
                 let ksum = full(&ksum6);
                 let scale = 1.0 / (8.0 * PI);
                 s_row.iter_mut().for_each(|v| *v *= scale);
@@ -327,24 +311,164 @@ impl StokesSolver {
 }
 
 impl StokesSolver {
+    /// Unscaled integrals seen from point `y` (the limit point of control vertex `vertex`,
+    /// if given, which makes its elements singular): the block row (3 x 3n) of
+    /// `int G N_i dS`, of `int T.n N_i dS` (if `with_double`), and `int T.n dS`
+    /// (symmetric), each element with its plan (far, near, adaptive or singular).
+    fn raw_row(
+        &self,
+        prep: &Prepared,
+        ctrl: &[Point],
+        y: Point,
+        vertex: Option<usize>,
+        with_double: bool,
+    ) -> (Vec<f64>, Vec<f64>, [f64; 6]) {
+        let quad = &self.params.quadrature;
+        let width = 3 * prep.collocation.len();
+        let mut s_row = vec![0.0; 3 * width];
+        let mut d_row = if with_double {
+            vec![0.0; 3 * width]
+        } else {
+            Vec::new()
+        };
+        let mut ksum6 = [0.0; 6];
+        let mut local_s: Vec<[f64; 6]> = Vec::new();
+        let mut local_d: Vec<[f64; 6]> = Vec::new();
+        for (e, tri) in self.surface.mesh().triangles().iter().enumerate() {
+            let plans = &self.rules.elements[e];
+            let slot = prep.slot(&y, vertex, e, tri, quad.near_factor);
+            let m = plans.indices.len();
+            local_s.clear();
+            local_s.resize(m, [0.0; 6]);
+            local_d.clear();
+            local_d.resize(m, [0.0; 6]);
+            let (centre, diam) = prep.spheres[e];
+            if slot == 1 && (y - centre).norm() < quad.adaptive_factor * diam {
+                let (g, values) = self.adaptive_plan(e, &y, ctrl, diam, &plans.indices);
+                let value = |q: usize, i: usize| values[q * m + i];
+                accumulate(
+                    &g,
+                    value,
+                    &y,
+                    with_double,
+                    &mut local_s,
+                    &mut local_d,
+                    &mut ksum6,
+                );
+            } else {
+                let plan = match slot {
+                    0 => &plans.far,
+                    1 => &plans.near,
+                    s => &plans.singular[s - 2],
+                };
+                let value = |q: usize, i: usize| plan.value(q, i, m);
+                let g = &prep.geo[e][slot];
+                accumulate(
+                    g,
+                    value,
+                    &y,
+                    with_double,
+                    &mut local_s,
+                    &mut local_d,
+                    &mut ksum6,
+                );
+            }
+            for (i, &gi) in plans.indices.iter().enumerate() {
+                scatter_symmetric(&mut s_row, width, gi, &local_s[i], 1.0);
+                if with_double {
+                    scatter_symmetric(&mut d_row, width, gi, &local_d[i], 1.0);
+                }
+            }
+        }
+        (s_row, d_row, ksum6)
+    }
+
+    /// Quadrature points of element `e` for a collocation point `y` very close to it (not a
+    /// corner): the parametric triangle is split in four until each part is farther than
+    /// `near_factor` times its size from `y` (size estimated as the element diameter `diam`
+    /// times the square root of the part's area fraction), or `adaptive_depth` is reached;
+    /// then the near rule is applied on the part. Returns the geometry and the basis values
+    /// `values[q * m + i]` of the element's `m` local control points `indices`.
+    fn adaptive_plan(
+        &self,
+        e: usize,
+        y: &Point,
+        ctrl: &[Point],
+        diam: f64,
+        indices: &[usize],
+    ) -> (PlanGeometry, Vec<f64>) {
+        let quad = &self.params.quadrature;
+        let rule = crate::quadrature::TriangleRule::with_degree(quad.near_degree)
+            .expect("degree validated when the plans were built");
+        let m = indices.len();
+        let mut g = PlanGeometry::default();
+        let mut values = Vec::new();
+        let mut stack = vec![([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], 0usize)];
+        while let Some((t, depth)) = stack.pop() {
+            let c = [
+                (t[0][0] + t[1][0] + t[2][0]) / 3.0,
+                (t[0][1] + t[1][1] + t[2][1]) / 3.0,
+            ];
+            let centre = self
+                .surface
+                .evaluate(ctrl, e, c[0], c[1])
+                .expect("part centres lie inside the element")
+                .x;
+            let size = diam * 0.5f64.powi(depth as i32);
+            if depth < quad.adaptive_depth && (centre - y).norm() < quad.near_factor * size {
+                let mid = |a: [f64; 2], b: [f64; 2]| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+                let (ab, bc, ca) = (mid(t[0], t[1]), mid(t[1], t[2]), mid(t[2], t[0]));
+                for child in [[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]] {
+                    stack.push((child, depth + 1));
+                }
+                continue;
+            }
+            let sub = rule.mapped(t);
+            for (&[xi, eta], &w) in sub.points.iter().zip(&sub.weights) {
+                let b = self
+                    .surface
+                    .basis(e, xi, eta)
+                    .expect("adaptive points lie inside the element");
+                let p = b.point(ctrl);
+                g.x.push(p.x);
+                g.ds.push(p.area_vector() * w);
+                let start = values.len();
+                values.resize(start + m, 0.0);
+                for (k, &gi) in b.indices.iter().enumerate() {
+                    let slot = indices
+                        .iter()
+                        .position(|&x| x == gi)
+                        .expect("basis within the element's patch");
+                    values[start + slot] = b.value[k];
+                }
+            }
+        }
+        (g, values)
+    }
+
     /// Diagnostic: `int_S T(x - x0) . n dS` at every collocation point `x0` with the same
     /// plans as the operator (exactly `-4 pi I` for a closed smooth surface).
     pub fn stresslet_flux(&self, ctrl: &[Point]) -> Vec<Matrix3<f64>> {
         let prep = Prepared::new(self, ctrl);
-        let mesh = self.surface.mesh();
-        let near_factor = self.params.quadrature.near_factor;
         (0..prep.collocation.len())
             .into_par_iter()
             .map(|k| {
-                let mut sum = Matrix3::zeros();
-                for (e, tri) in mesh.triangles().iter().enumerate() {
-                    let g = &prep.geo[e][prep.slot(k, e, tri, near_factor)];
-                    for (x, ds) in g.x.iter().zip(&g.ds) {
-                        sum += stresslet_normal(&(x - prep.collocation[k]), ds);
-                    }
-                }
-                sum
+                full(
+                    &self
+                        .raw_row(&prep, ctrl, prep.collocation[k], Some(k), true)
+                        .2,
+                )
             })
+            .collect()
+    }
+
+    /// Diagnostic: `int_S T(x - y) . n dS` at arbitrary points `y` (`-8 pi I` inside, 0
+    /// outside a closed surface), with the far, near and adaptive plans.
+    pub fn stresslet_flux_at(&self, ctrl: &[Point], points: &[Point]) -> Vec<Matrix3<f64>> {
+        let prep = Prepared::new(self, ctrl);
+        points
+            .par_iter()
+            .map(|&y| full(&self.raw_row(&prep, ctrl, y, None, true).2))
             .collect()
     }
 }

@@ -34,6 +34,14 @@ pub struct StokesQuadParams {
     pub singular_degree: usize,
     /// Duffy rule order on the final corner triangle (`n x n` points). Default 6.
     pub duffy_order: usize,
+    /// Closer than `adaptive_factor` element diameters (and not touching), as when two
+    /// parts of a membrane approach, an element is split adaptively instead: parts are
+    /// halved until their distance exceeds `near_factor` times their size, down to
+    /// `adaptive_depth` levels. Default 0.75 (never reached between neighbours of one
+    /// smooth sheet at any level: their centres are about one diameter apart).
+    pub adaptive_factor: f64,
+    /// Largest depth of the adaptive split. Default 6.
+    pub adaptive_depth: usize,
 }
 
 impl Default for StokesQuadParams {
@@ -46,6 +54,8 @@ impl Default for StokesQuadParams {
             singular_depth: 4,
             singular_degree: 6,
             duffy_order: 6,
+            adaptive_factor: 0.75,
+            adaptive_depth: 6,
         }
     }
 }
