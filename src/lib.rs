@@ -13,6 +13,7 @@ pub mod error;
 pub mod io;
 pub mod linalg;
 pub mod measures;
+pub mod membrane;
 pub mod mesh;
 pub mod quadrature;
 pub mod sample;

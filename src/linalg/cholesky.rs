@@ -227,7 +227,9 @@ impl SparseCholesky {
 /// degree, then reversed. Reduces the envelope of a sparse symmetric matrix.
 pub fn reverse_cuthill_mckee(a: &CsrMatrix) -> Vec<usize> {
     let n = a.nrows();
-    let degree: Vec<usize> = (0..n).map(|i| a.row(i).filter(|&(j, _)| j != i).count()).collect();
+    let degree: Vec<usize> = (0..n)
+        .map(|i| a.row(i).filter(|&(j, _)| j != i).count())
+        .collect();
     let mut visited = vec![false; n];
     let mut order = Vec::with_capacity(n);
     let bfs_levels = |root: usize| -> (usize, usize) {
@@ -241,7 +243,9 @@ pub fn reverse_cuthill_mckee(a: &CsrMatrix) -> Vec<usize> {
                 if level[w] == usize::MAX {
                     level[w] = level[v] + 1;
                     queue.push_back(w);
-                    if level[w] > level[last] || (level[w] == level[last] && degree[w] < degree[last]) {
+                    if level[w] > level[last]
+                        || (level[w] == level[last] && degree[w] < degree[last])
+                    {
                         last = w;
                     }
                 }
@@ -270,11 +274,7 @@ pub fn reverse_cuthill_mckee(a: &CsrMatrix) -> Vec<usize> {
         let mut queue = VecDeque::from([root]);
         while let Some(v) = queue.pop_front() {
             order.push(v);
-            let mut next: Vec<usize> = a
-                .row(v)
-                .map(|(w, _)| w)
-                .filter(|&w| !visited[w])
-                .collect();
+            let mut next: Vec<usize> = a.row(v).map(|(w, _)| w).filter(|&w| !visited[w]).collect();
             next.sort_by_key(|&w| (degree[w], w));
             for w in next {
                 visited[w] = true;
@@ -319,7 +319,9 @@ mod tests {
     fn solves_spd_system_to_rounding() {
         let a = laplacian(17, 0.01);
         let chol = SparseCholesky::new(&a).unwrap();
-        let x_true: Vec<f64> = (0..a.nrows()).map(|i| ((i * 7919) % 113) as f64 - 56.0).collect();
+        let x_true: Vec<f64> = (0..a.nrows())
+            .map(|i| ((i * 7919) % 113) as f64 - 56.0)
+            .collect();
         let b = a.mul_vec(&x_true);
         let x = chol.solve(&b);
         let err = x

@@ -1,0 +1,281 @@
+//! Area and volume terms: the global area constraint (penalty with modulus `k_s`), a
+//! global volume constraint, and the energy `int_S gamma dS` of a given tension field.
+//!
+//! # Global area
+//!
+//! `W = (k_s/2) (S - S0)^2 / S0`, so `dW = T dS` with the isotropic tension
+//! `T = k_s (S - S0)/S0` (paper section 2.2: "a contribution of the same type as W^gamma with
+//! gamma replaced by the constant tension k_s (S - S0)/S0"). Since `dS = int_S div_s(dx) dS
+//! = -int_S 2H n.dx dS` on a closed surface, the force density is `f = 2 T H n`
+//! (`-2T/R n` on a sphere: inward for a stretched membrane).
+//!
+//! Discrete: `S_h = sum_q w_q |a_1 x a_2|`, `dJ/da_1 = a_2 x n`, `dJ/da_2 = n x a_1`.
+//!
+//! # Global volume
+//!
+//! `V_h = sum_q w_q (1/3) (x - c).(a_1 x a_2)` (divergence theorem; `c` the mean control
+//! point, see [`volume`]), `W = (k_v/2)(V - V0)^2/V0`,
+//! `dW = P dV` with `P = k_v (V - V0)/V0`: the force density is `f = -P n` (a pressure
+//! difference `p_in - p_out = -P` holding the volume). Gradient of the density:
+//! `d/dx = nu/3`, `d/da_1 = (a_2 x x)/3`, `d/da_2 = (x x a_1)/3`.
+//!
+//! # Tension field
+//!
+//! `W^gamma = int_S gamma dS` with `gamma = sum_j gamma_j N_j` held fixed: its nodal force
+//! `F = -dW/dX = -D^T gamma` is the tension force of the incompressibility constraint
+//! ([`super::incompressibility`]); continuous form `f = 2 gamma H n + grad_s gamma`.
+
+use std::sync::Arc;
+
+use super::{
+    assemble, check_positive, density_forces, DensityError, LocalGradient, MembraneEnergy,
+    MembraneError, MembraneQuadrature, PointDensity,
+};
+use crate::mesh::Point;
+use crate::surface::SurfacePoint;
+
+/// Area density `J` per parametric area (gradient as in the module documentation).
+struct AreaDensity;
+
+impl PointDensity for AreaDensity {
+    fn density(
+        &self,
+        _flat: usize,
+        p: &SurfacePoint,
+        grad: Option<&mut LocalGradient>,
+    ) -> Result<f64, DensityError> {
+        let nu = p.a1.cross(&p.a2);
+        let j = nu.norm();
+        if !(j > 0.0 && j.is_finite()) {
+            return Err(DensityError::Surface(j));
+        }
+        if let Some(g) = grad {
+            let n = nu / j;
+            *g = LocalGradient {
+                a1: p.a2.cross(&n),
+                a2: n.cross(&p.a1),
+                ..LocalGradient::default()
+            };
+        }
+        Ok(j)
+    }
+}
+
+/// Volume density `(1/3) (x - c).(a_1 x a_2)` about the fixed point `c`.
+struct VolumeDensity(Point);
+
+impl PointDensity for VolumeDensity {
+    fn density(
+        &self,
+        _flat: usize,
+        p: &SurfacePoint,
+        grad: Option<&mut LocalGradient>,
+    ) -> Result<f64, DensityError> {
+        let nu = p.a1.cross(&p.a2);
+        let x = p.x - self.0;
+        if let Some(g) = grad {
+            *g = LocalGradient {
+                x: nu / 3.0,
+                a1: p.a2.cross(&x) / 3.0,
+                a2: x.cross(&p.a1) / 3.0,
+                ..LocalGradient::default()
+            };
+        }
+        Ok(x.dot(&nu) / 3.0)
+    }
+}
+
+/// Discrete area `S_h` and, if asked, its gradient `dS_h/dX` (= `D^T 1`).
+pub fn area(
+    quad: &MembraneQuadrature,
+    ctrl: &[Point],
+    gradient: Option<&mut [Point]>,
+) -> Result<f64, MembraneError> {
+    assemble(quad, ctrl, &AreaDensity, gradient)
+}
+
+/// Discrete enclosed volume `V_h` and, if asked, its gradient `dV_h/dX`
+/// (`~ int_S N_i n dS`).
+///
+/// `V_h = (1/3) sum_q w_q (x_q - c).nu_q` with `c = (1/n) sum_i X_i` the mean control
+/// point. For exact integration `int nu = 0` and `c` drops out; with quadrature (inexact on
+/// the non-polynomial corner triangles of the valence-5 elements, share `4^-depth`) it
+/// makes `V_h` exactly translation invariant, so the volume force has zero resultant. The
+/// gradient includes `c`'s dependence: `dV/dX_i = g_i - (1/n) sum_k g_k`, since
+/// `dV/dc = -(1/3) sum_q w_q nu_q = -sum_k g_k` (`g` the gradient at fixed `c`).
+pub fn volume(
+    quad: &MembraneQuadrature,
+    ctrl: &[Point],
+    gradient: Option<&mut [Point]>,
+) -> Result<f64, MembraneError> {
+    quad.check_ctrl(ctrl)?;
+    let c = ctrl.iter().sum::<Point>() / ctrl.len() as f64;
+    match gradient {
+        None => assemble(quad, ctrl, &VolumeDensity(c), None),
+        Some(g) => {
+            let v = assemble(quad, ctrl, &VolumeDensity(c), Some(&mut *g))?;
+            let mean = g.iter().sum::<Point>() / g.len() as f64;
+            g.iter_mut().for_each(|gi| *gi -= mean);
+            Ok(v)
+        }
+    }
+}
+
+/// Global area penalty `W = (k_s/2)(S - S0)^2/S0`.
+#[derive(Clone, Debug)]
+pub struct AreaConstraint {
+    quad: Arc<MembraneQuadrature>,
+    modulus: f64,
+    reference_area: f64,
+}
+
+impl AreaConstraint {
+    /// `k_s >= 0` (paper: `k_s = 1e3 uN/m`, i.e. about 167 in units of `mu_s`), `S0 > 0`.
+    pub fn new(
+        quad: Arc<MembraneQuadrature>,
+        modulus: f64,
+        reference_area: f64,
+    ) -> Result<Self, MembraneError> {
+        check_positive("area_modulus", modulus, true)?;
+        check_positive("reference_area", reference_area, false)?;
+        Ok(Self {
+            quad,
+            modulus,
+            reference_area,
+        })
+    }
+
+    /// The isotropic tension `k_s (S - S0)/S0` at `ctrl`.
+    pub fn tension(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
+        let s = area(&self.quad, ctrl, None)?;
+        Ok(self.modulus * (s - self.reference_area) / self.reference_area)
+    }
+}
+
+impl MembraneEnergy for AreaConstraint {
+    fn name(&self) -> &'static str {
+        "area"
+    }
+
+    fn energy(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
+        let s = area(&self.quad, ctrl, None)?;
+        let d = s - self.reference_area;
+        Ok(0.5 * self.modulus * d * d / self.reference_area)
+    }
+
+    fn forces(&self, ctrl: &[Point], forces: &mut [Point]) -> Result<f64, MembraneError> {
+        let s = area(&self.quad, ctrl, Some(forces))?;
+        let d = s - self.reference_area;
+        let t = self.modulus * d / self.reference_area;
+        forces.iter_mut().for_each(|f| *f *= -t);
+        Ok(0.5 * self.modulus * d * d / self.reference_area)
+    }
+}
+
+/// Global volume penalty `W = (k_v/2)(V - V0)^2/V0`.
+#[derive(Clone, Debug)]
+pub struct VolumeConstraint {
+    quad: Arc<MembraneQuadrature>,
+    modulus: f64,
+    reference_volume: f64,
+}
+
+impl VolumeConstraint {
+    /// `k_v >= 0`, `V0 > 0`.
+    pub fn new(
+        quad: Arc<MembraneQuadrature>,
+        modulus: f64,
+        reference_volume: f64,
+    ) -> Result<Self, MembraneError> {
+        check_positive("volume_modulus", modulus, true)?;
+        check_positive("reference_volume", reference_volume, false)?;
+        Ok(Self {
+            quad,
+            modulus,
+            reference_volume,
+        })
+    }
+}
+
+impl MembraneEnergy for VolumeConstraint {
+    fn name(&self) -> &'static str {
+        "volume"
+    }
+
+    fn energy(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
+        let v = volume(&self.quad, ctrl, None)?;
+        let d = v - self.reference_volume;
+        Ok(0.5 * self.modulus * d * d / self.reference_volume)
+    }
+
+    fn forces(&self, ctrl: &[Point], forces: &mut [Point]) -> Result<f64, MembraneError> {
+        let v = volume(&self.quad, ctrl, Some(forces))?;
+        let d = v - self.reference_volume;
+        let p = self.modulus * d / self.reference_volume;
+        forces.iter_mut().for_each(|f| *f *= -p);
+        Ok(0.5 * self.modulus * d * d / self.reference_volume)
+    }
+}
+
+/// `W = int_S gamma dS` for a tension field `gamma = sum_j gamma_j N_j` (held fixed).
+#[derive(Clone, Debug)]
+pub struct SurfaceTension {
+    quad: Arc<MembraneQuadrature>,
+    /// `gamma` at every quadrature point (flat order).
+    at_points: Vec<f64>,
+}
+
+impl SurfaceTension {
+    /// `gamma` given by its Loop coefficients (one per control point).
+    pub fn new(quad: Arc<MembraneQuadrature>, gamma: &[f64]) -> Result<Self, MembraneError> {
+        quad.check_field("tension", gamma)?;
+        if let Some(&bad) = gamma.iter().find(|g| !g.is_finite()) {
+            return Err(MembraneError::InvalidParameter {
+                name: "tension",
+                value: bad,
+                allowed: "finite values",
+            });
+        }
+        let at_points = quad
+            .tabulation()
+            .elements
+            .iter()
+            .flat_map(|row| row.iter().map(|q| q.basis.interpolate(gamma)))
+            .collect();
+        Ok(Self { quad, at_points })
+    }
+}
+
+impl PointDensity for SurfaceTension {
+    fn density(
+        &self,
+        flat: usize,
+        p: &SurfacePoint,
+        grad: Option<&mut LocalGradient>,
+    ) -> Result<f64, DensityError> {
+        let gamma = self.at_points[flat];
+        match grad {
+            Some(g) => {
+                let j = AreaDensity.density(flat, p, Some(&mut *g))?;
+                g.a1 *= gamma;
+                g.a2 *= gamma;
+                Ok(gamma * j)
+            }
+            None => Ok(gamma * AreaDensity.density(flat, p, None)?),
+        }
+    }
+}
+
+impl MembraneEnergy for SurfaceTension {
+    fn name(&self) -> &'static str {
+        "tension"
+    }
+
+    fn energy(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
+        assemble(&self.quad, ctrl, self, None)
+    }
+
+    fn forces(&self, ctrl: &[Point], forces: &mut [Point]) -> Result<f64, MembraneError> {
+        density_forces(&self.quad, ctrl, self, forces)
+    }
+}

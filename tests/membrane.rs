@@ -1,0 +1,1007 @@
+//! Membrane mechanics (issue 4): finite-difference checks of every force, rigid-motion
+//! invariance, analytic sphere and spheroid loads, the divergence operator and the tension
+//! solve, sliding, and the bilayer reference map. Run with `--nocapture` to see the measured
+//! numbers that the bounds are set against.
+
+mod common;
+
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use rbcflow::membrane::check::{directional_check, Xorshift};
+use rbcflow::membrane::incompressibility::{NullMode, TensionParams};
+use rbcflow::membrane::*;
+use rbcflow::quadrature::gauss_legendre;
+use rbcflow::shapes::{Axis, Shape, ShapeKind, ShapeSpec};
+use rbcflow::surface::SurfacePoint;
+use rbcflow::Point;
+
+fn build(kind: ShapeKind, level: usize) -> (Shape, Arc<MembraneQuadrature>) {
+    let shape = ShapeSpec {
+        kind,
+        axis: Axis::Z,
+        level,
+    }
+    .build()
+    .unwrap();
+    let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default()).unwrap();
+    (shape, quad)
+}
+
+/// The biconcave shape with every control point displaced by up to 0.02 per component
+/// (about 10% of the level-3 control spacing), deterministic.
+fn perturbed_biconcave(level: usize, seed: u64) -> (Shape, Arc<MembraneQuadrature>, Vec<Point>) {
+    let (shape, quad) = build(ShapeKind::Biconcave, level);
+    let mut rng = Xorshift::new(seed);
+    let cur = shape
+        .control
+        .iter()
+        .map(|p| p + rng.point() * 0.02)
+        .collect();
+    (shape, quad, cur)
+}
+
+fn forces(e: &dyn MembraneEnergy, ctrl: &[Point]) -> (f64, Vec<Point>) {
+    let mut f = vec![Point::zeros(); ctrl.len()];
+    let w = e.forces(ctrl, &mut f).unwrap();
+    (w, f)
+}
+
+fn max_norm(v: &[Point]) -> f64 {
+    v.iter().map(|p| p.norm()).fold(0.0, f64::max)
+}
+
+/// Relative L2 and max errors of the Loop field with coefficients `coeffs` against `exact`
+/// over the quadrature points of `ctrl`'s surface (both relative to the L2 / max norm of
+/// the exact field).
+fn field_error(
+    quad: &MembraneQuadrature,
+    ctrl: &[Point],
+    coeffs: &[Point],
+    exact: impl Fn(&SurfacePoint) -> Point,
+) -> (f64, f64) {
+    let pts = quad.points(ctrl).unwrap();
+    let (mut num, mut den, mut emax, mut fmax) = (0.0, 0.0, 0.0f64, 0.0f64);
+    let mut flat = 0;
+    for row in &quad.tabulation().elements {
+        for q in row {
+            let (p, wj) = &pts[flat];
+            flat += 1;
+            let v: Point = q
+                .basis
+                .indices
+                .iter()
+                .zip(&q.basis.value)
+                .map(|(&j, &c)| coeffs[j] * c)
+                .sum();
+            let fa = exact(p);
+            num += wj * (v - fa).norm_squared();
+            den += wj * fa.norm_squared();
+            emax = emax.max((v - fa).norm());
+            fmax = fmax.max(fa.norm());
+        }
+    }
+    ((num / den).sqrt(), emax / fmax)
+}
+
+/// Root mean square over the surface of the Loop field with coefficients `coeffs`.
+fn rms(quad: &MembraneQuadrature, ctrl: &[Point], coeffs: &[Point]) -> f64 {
+    let pts = quad.points(ctrl).unwrap();
+    let (mut num, mut area) = (0.0, 0.0);
+    let mut flat = 0;
+    for row in &quad.tabulation().elements {
+        for q in row {
+            let wj = pts[flat].1;
+            flat += 1;
+            let v: Point = q
+                .basis
+                .indices
+                .iter()
+                .zip(&q.basis.value)
+                .map(|(&j, &c)| coeffs[j] * c)
+                .sum();
+            num += wj * v.norm_squared();
+            area += wj;
+        }
+    }
+    (num / area).sqrt()
+}
+
+/// All energy terms on the perturbed biconcave shape, in a state where each does work.
+fn all_parts(
+    shape: &Shape,
+    quad: &Arc<MembraneQuadrature>,
+    cur: &[Point],
+) -> Vec<Box<dyn MembraneEnergy>> {
+    let n = cur.len();
+    let mut rng = Xorshift::new(99);
+    let s = area::area(quad, cur, None).unwrap();
+    let v = area::volume(quad, cur, None).unwrap();
+    let gamma: Vec<f64> = (0..n).map(|_| rng.next_f64()).collect();
+    vec![
+        // Cytoskeleton-like (C = 2) and capsule-like (C = 80) Skalak.
+        Box::new(
+            Hyperelastic::new(
+                quad.clone(),
+                HyperelasticLaw::Skalak {
+                    shear_modulus: 1.0,
+                    area_ratio: 2.0,
+                },
+                &shape.control,
+            )
+            .unwrap(),
+        ),
+        Box::new(
+            Hyperelastic::new(
+                quad.clone(),
+                HyperelasticLaw::Skalak {
+                    shear_modulus: 1.0,
+                    area_ratio: 80.0,
+                },
+                &shape.control,
+            )
+            .unwrap(),
+        ),
+        Box::new(
+            Hyperelastic::new(
+                quad.clone(),
+                HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
+                &shape.control,
+            )
+            .unwrap(),
+        ),
+        Box::new(Helfrich::new(quad.clone(), 5e-3, 4.0).unwrap()),
+        Box::new(AreaConstraint::new(quad.clone(), 167.0, 0.98 * s).unwrap()),
+        Box::new(VolumeConstraint::new(quad.clone(), 10.0, 0.97 * v).unwrap()),
+        Box::new(SurfaceTension::new(quad.clone(), &gamma).unwrap()),
+    ]
+}
+
+/// Every force is the exact derivative of its discrete energy, checked by central
+/// differences (h = 1e-5; the error falls as h^2 from h = 1e-3 to 1e-5 and is ~1e-9 at
+/// 1e-5, where rounding starts to show) along three kinds of directions:
+/// - the force itself (`d = F / max|F_i|`, no cancellation in `F.d`): relative error of the
+///   directional derivative, bound 1e-6 (the issue's);
+/// - three random directions: error relative to `|F|_2 |d|_2` (a random `d` can make `F.d`
+///   nearly vanish, and a plain relative error then only measures rounding), bound 1e-8;
+/// - single control-point components at a valence-5 vertex and at a regular one, error
+///   relative to `max|F_i|`, bound 1e-6.
+///
+/// Any wrong term in a gradient gives an O(1) error on the elements it touches.
+#[test]
+fn forces_match_finite_differences_of_energy() {
+    let h = 1e-5;
+    for level in [2, 3] {
+        let (shape, quad, cur) = perturbed_biconcave(level, 7);
+        // The stretched state of the hyperelastic terms: current = perturbed and scaled.
+        let cur: Vec<Point> = cur.iter().map(|p| p * 1.05).collect();
+        let mut rng = Xorshift::new(11);
+        for part in all_parts(&shape, &quad, &cur) {
+            let (_, f) = forces(part.as_ref(), &cur);
+            let fmax = max_norm(&f);
+            let fnorm = f.iter().map(|v| v.norm_squared()).sum::<f64>().sqrt();
+            let along: Vec<Point> = f.iter().map(|v| v / fmax).collect();
+            let main = directional_check(part.as_ref(), &cur, &along, h).unwrap();
+            let mut worst_random: f64 = 0.0;
+            for _ in 0..3 {
+                let dir = rng.points(cur.len());
+                let dnorm = dir.iter().map(|v| v.norm_squared()).sum::<f64>().sqrt();
+                let c = directional_check(part.as_ref(), &cur, &dir, h).unwrap();
+                worst_random = worst_random.max((c.numeric - c.analytic).abs() / (fnorm * dnorm));
+            }
+            let mut worst_node: f64 = 0.0;
+            for node in [0usize, 3 * cur.len() / 4] {
+                for c in 0..3 {
+                    let mut dir = vec![Point::zeros(); cur.len()];
+                    dir[node][c] = 1.0;
+                    let chk = directional_check(part.as_ref(), &cur, &dir, h).unwrap();
+                    worst_node = worst_node.max((chk.numeric - chk.analytic).abs() / fmax);
+                }
+            }
+            println!(
+                "level {level} {:12} along F: rel. error {:.2e}; random: {worst_random:.2e}; single node: {worst_node:.2e}",
+                part.name(),
+                main.rel_error
+            );
+            assert!(
+                main.rel_error < 1e-6,
+                "{} level {level}: {:e}",
+                part.name(),
+                main.rel_error
+            );
+            assert!(
+                worst_random < 1e-8,
+                "{} level {level}: {worst_random:e}",
+                part.name()
+            );
+            assert!(
+                worst_node < 1e-6,
+                "{} level {level}: {worst_node:e}",
+                part.name()
+            );
+        }
+    }
+}
+
+/// Rigid motions: the energy is unchanged, forces rotate with the body, and each force has
+/// zero resultant and zero torque (exact consequences of invariance of the discrete energy,
+/// so the bounds are rounding-level).
+#[test]
+fn rigid_motions_leave_energy_unchanged_and_forces_balanced() {
+    let level = 2;
+    let (shape, quad, cur) = perturbed_biconcave(level, 5);
+    let rot = Rotation3::from_scaled_axis(Vector3::new(0.3, -1.1, 0.7));
+    let shift = Vector3::new(0.4, -2.0, 1.3);
+    let moved: Vec<Point> = cur.iter().map(|p| rot * p + shift).collect();
+    for part in all_parts(&shape, &quad, &cur) {
+        let (w0, f0) = forces(part.as_ref(), &cur);
+        let (w1, f1) = forces(part.as_ref(), &moved);
+        let fscale: f64 = f0.iter().map(|f| f.norm()).sum();
+        let tscale: f64 = f0.iter().zip(&cur).map(|(f, x)| f.norm() * x.norm()).sum();
+        let resultant: Point = f0.iter().sum();
+        let torque: Point = cur.iter().zip(&f0).map(|(x, f)| x.cross(f)).sum();
+        let rot_err = f0
+            .iter()
+            .zip(&f1)
+            .map(|(a, b)| (rot * a - b).norm())
+            .fold(0.0, f64::max)
+            / max_norm(&f0);
+        println!(
+            "{:12} |dW|/W {:.1e}  |F(QX+t) - Q F(X)| {:.1e}  |sum F| {:.1e}  |sum x x F| {:.1e}",
+            part.name(),
+            ((w1 - w0) / w0).abs(),
+            rot_err,
+            resultant.norm() / fscale,
+            torque.norm() / tscale
+        );
+        assert!(((w1 - w0) / w0).abs() < 1e-12, "{}", part.name());
+        assert!(rot_err < 1e-10, "{}", part.name());
+        assert!(resultant.norm() / fscale < 1e-12, "{}", part.name());
+        assert!(torque.norm() / tscale < 1e-12, "{}", part.name());
+    }
+    // A rigidly moved reference state carries no energy and no force.
+    for law in [
+        HyperelasticLaw::Skalak {
+            shear_modulus: 1.0,
+            area_ratio: 80.0,
+        },
+        HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
+    ] {
+        let e = Hyperelastic::new(quad.clone(), law, &cur).unwrap();
+        let (w, f) = forces(&e, &moved);
+        // Force scale: the same law under a 1% stretch.
+        let stretched: Vec<Point> = cur.iter().map(|p| p * 1.01).collect();
+        let (ws, fs) = forces(&e, &stretched);
+        println!(
+            "{law:?}: rigid W/W(1% stretch) {:.1e}, |F|/|F(1%)| {:.1e}",
+            w / ws,
+            max_norm(&f) / max_norm(&fs)
+        );
+        assert!(w.abs() / ws < 1e-12);
+        assert!(max_norm(&f) / max_norm(&fs) < 1e-11);
+    }
+}
+
+/// Sphere of radius 1 inflated to radius s. Because the current surface is exactly `s`
+/// times the reference, the stretch is exactly isotropic at every quadrature point, so
+/// (i) `W = S0_h w(s, s)` and (ii) the hyperelastic nodal force equals `-T(s) dS_h/dX` with
+/// the analytic tension `T(s)` (module doc of `hyperelastic`) up to rounding, and (iii)
+/// `sum_i F_i . X_i = -2 T S_h` (Euler's identity). The force density `q = M^-1 F` then
+/// approximates the uniform normal load `-(2T/s) n`; its error is purely geometric (the
+/// L2 projection of the discrete `2 H n`), measured at levels 2 and 3: L2 1.5e-3 and
+/// 5.2e-4 (rate ~1.5), max about 5e-3 next to the valence-5 vertices, where Loop surfaces
+/// carry a level-independent curvature defect (docs/design.md). The bounds are those
+/// measurements with a 35% margin, plus a convergence factor of at least 2 from level 2
+/// to 3.
+#[test]
+fn inflated_sphere_gives_analytic_tension_and_normal_load() {
+    let laws = [
+        HyperelasticLaw::Skalak {
+            shear_modulus: 1.0,
+            area_ratio: 2.0,
+        },
+        HyperelasticLaw::Skalak {
+            shear_modulus: 1.0,
+            area_ratio: 80.0,
+        },
+        HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
+    ];
+    for law in laws {
+        let mut l2 = Vec::new();
+        for level in [2, 3] {
+            let (shape, quad) = build(ShapeKind::Sphere, level);
+            let s0 = area::area(&quad, &shape.control, None).unwrap();
+            for s in [1.1, 0.95] {
+                let e = Hyperelastic::new(quad.clone(), law, &shape.control).unwrap();
+                let cur: Vec<Point> = shape.control.iter().map(|p| p * s).collect();
+                let (w, f) = forces(&e, &cur);
+                let t = law.isotropic_tension(s);
+                let w_exact = s0 * law.density_from_stretches(s, s);
+                assert!(
+                    ((w - w_exact) / w_exact).abs() < 1e-12,
+                    "W {w} vs {w_exact}"
+                );
+                let mut ds = vec![Point::zeros(); cur.len()];
+                let s_cur = area::area(&quad, &cur, Some(&mut ds)).unwrap();
+                let dev = f
+                    .iter()
+                    .zip(&ds)
+                    .map(|(a, b)| (a + b * t).norm())
+                    .fold(0.0, f64::max)
+                    / max_norm(&f);
+                assert!(dev < 1e-11, "F + T dS/dX = {dev:e}");
+                let fx: f64 = f.iter().zip(&cur).map(|(f, x)| f.dot(x)).sum();
+                assert!(((fx + 2.0 * t * s_cur) / (2.0 * t * s_cur)).abs() < 1e-11);
+                let mass = MassMatrix::new(&quad, &cur).unwrap();
+                let q = mass.force_density(&f).unwrap();
+                let load = -2.0 * t / s;
+                let (el2, emax) = field_error(&quad, &cur, &q, |p| p.normal() * load);
+                println!(
+                    "{law:?} level {level} s {s}: T = {t:.5}, load 2T/s = {:.5}, q error L2 {el2:.2e} max {emax:.2e}",
+                    -load
+                );
+                let bound = if level == 2 { 2.0e-3 } else { 7.0e-4 };
+                assert!(el2 < bound, "L2 error {el2:e} above {bound:e}");
+                assert!(emax < 7.5e-3, "max error {emax:e}");
+                if s == 1.1 {
+                    l2.push(el2);
+                }
+            }
+        }
+        assert!(l2[0] / l2[1] > 2.0, "no convergence: {l2:?}");
+    }
+}
+
+/// Analytic energy of the sphere of radius `rho` measured against the spheroid
+/// `(a u_x, a u_y, c u_z)` (u on the unit sphere) with the correspondence `u -> rho u`:
+/// meridional stretch `lambda1^2 = rho^2 / (a^2 cos^2 t + c^2 sin^2 t)`, azimuthal
+/// `lambda2^2 = rho^2/a^2`, reference area element `2 pi a sin t sqrt(a^2 cos^2 t +
+/// c^2 sin^2 t) dt`. Returns (energy, reference area) by 200-point Gauss-Legendre.
+fn spheroid_to_sphere_energy(law: HyperelasticLaw, a: f64, c: f64, rho: f64) -> (f64, f64) {
+    let (x, w) = gauss_legendre(200);
+    let (mut energy, mut area) = (0.0, 0.0);
+    for (xi, wi) in x.iter().zip(&w) {
+        let t = PI * xi;
+        let m = (a * t.cos()).powi(2) + (c * t.sin()).powi(2);
+        let ds0 = 2.0 * PI * a * t.sin() * m.sqrt() * PI * wi;
+        let l1 = rho / m.sqrt();
+        let l2 = rho / a;
+        energy += law.density_from_stretches(l1, l2) * ds0;
+        area += ds0;
+    }
+    (energy, area)
+}
+
+/// A spheroid reference (aspect 1.5 oblate and 0.7 prolate) against the sphere of the same
+/// area: the discrete spheroid is exactly the linear image of the discrete sphere (Loop
+/// surfaces are affine invariant and the fit is linear), so the discrete stretches are those
+/// of the analytic map on the discrete surfaces and the energy converges like the geometry
+/// (area errors 7.7e-5 / 4.5e-6 at levels 2 / 3). The total area is unchanged, so the
+/// energy is that of shear plus the local (zero-mean) dilatation of this correspondence; the
+/// Skalak energy is affine in C, and its C = 0 part and the dilatational slope are checked
+/// separately. Bounds: 5x the level's area error (measured errors are printed).
+#[test]
+fn spheroid_reference_energy_matches_analytic_integral() {
+    for aspect in [1.5, 0.7] {
+        let a: f64 = f64::cbrt(aspect);
+        let c = a / aspect;
+        for level in [2, 3] {
+            let (sphere, quad) = build(ShapeKind::Sphere, level);
+            let reference: Vec<Point> = sphere
+                .control
+                .iter()
+                .map(|p| Point::new(a * p.x, a * p.y, c * p.z))
+                .collect();
+            // Same as building the spheroid shape directly (the fit is linear).
+            let direct = ShapeSpec {
+                kind: ShapeKind::Spheroid { aspect },
+                axis: Axis::Z,
+                level,
+            }
+            .build()
+            .unwrap();
+            let dev = reference
+                .iter()
+                .zip(&direct.control)
+                .map(|(p, q)| (p - q).norm())
+                .fold(0.0, f64::max);
+            assert!(dev < 1e-12, "spheroid fit not linear: {dev:e}");
+            let (_, s_ref) = spheroid_to_sphere_energy(
+                HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
+                a,
+                c,
+                1.0,
+            );
+            let rho = (s_ref / (4.0 * PI)).sqrt();
+            let cur: Vec<Point> = sphere.control.iter().map(|p| p * rho).collect();
+            let area_err = (area::area(&quad, &cur, None).unwrap()
+                / area::area(&quad, &reference, None).unwrap()
+                - 1.0)
+                .abs();
+            let tol = if level == 2 {
+                5.0 * 7.7e-5
+            } else {
+                5.0 * 4.5e-6
+            };
+            let mut skalak = Vec::new();
+            for law in [
+                HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
+                HyperelasticLaw::Skalak {
+                    shear_modulus: 1.0,
+                    area_ratio: 0.0,
+                },
+                HyperelasticLaw::Skalak {
+                    shear_modulus: 1.0,
+                    area_ratio: 2.0,
+                },
+            ] {
+                let e = Hyperelastic::new(quad.clone(), law, &reference).unwrap();
+                let w = e.energy(&cur).unwrap();
+                let (w_exact, _) = spheroid_to_sphere_energy(law, a, c, rho);
+                let rel = (w / w_exact - 1.0).abs();
+                println!(
+                    "aspect {aspect} level {level} {law:?}: W = {w:.8e}, analytic {w_exact:.8e}, rel. error {rel:.1e} (area mismatch {area_err:.1e})"
+                );
+                assert!(rel < tol, "rel. error {rel:e} above {tol:e}");
+                if let HyperelasticLaw::Skalak { .. } = law {
+                    skalak.push((w, w_exact));
+                }
+            }
+            // Dilatational part (G_s/4) C int I2^2 dS0 = W(C=2) - W(C=0): positive, about 36%
+            // of the C = 2 energy for this correspondence (its local area change has zero
+            // mean, not zero size).
+            let dil = skalak[1].0 - skalak[0].0;
+            let dil_exact = skalak[1].1 - skalak[0].1;
+            println!(
+                "   dilatational share at C = 2: {:.3}",
+                dil_exact / skalak[1].1
+            );
+            assert!(dil > 0.0 && (dil / dil_exact - 1.0).abs() < 10.0 * tol);
+        }
+    }
+}
+
+/// Helfrich on spheres.
+///
+/// C0 = 0: the discrete energy is exactly scale invariant, so `W(r X) = W(X)` to rounding and
+/// `sum F.X = 0` (Euler); its value converges to `8 pi k_b` (measured relative errors 5.5e-5,
+/// 8.2e-6, 1.6e-6 at levels 2, 3, 4: rate ~2.6; bounds 2x those). The force vanishes in the
+/// continuum. Discretely it vanishes *weakly*: the virtual work against a smooth field,
+/// relative to that of the C0 = 4 load, is 4e-7, 9e-8, 2e-8 at levels 2, 3, 4 (bounds 2x,
+/// and a factor >= 3 per level). Pointwise it does not converge near the 12 valence-5
+/// vertices: the force density is a fourth derivative of the surface and inherits the
+/// curvature defect of Loop surfaces there (RMS |q| / (8 k_b) = 3.0e-2, 3.9e-2, 7.0e-2,
+/// printed, not asserted; away from those vertices it falls like O(h)). This is a property
+/// of the discretisation (the paper's platform uses the same surfaces), recorded in
+/// docs/design.md.
+///
+/// C0 = 4 (the paper's C0*), R = 1: the analytic uniform normal load is
+/// `-k_b C0 (C0 R - 2)/R^2 = -8 k_b`. The C0-dependent part of the discrete load,
+/// `q(C0) - q(0)` (the forces of `2 k_b C0 int H dS + (k_b/2) C0^2 S`), matches it to
+/// L2 relative errors 6.6e-4, 3.2e-4, 6.5e-4 at levels 2, 3, 4 (bounds: 1.35x). Away from
+/// the valence-5 vertices (distance > 0.3) this error falls with the level (to 4e-5 at level
+/// 4); within 0.1 of them it grows (normal part 4e-4, 1.2e-3, 3.4e-3): the same curvature
+/// defect, so the L2 error stalls near 5e-4;
+/// the full load matches it weakly (virtual work against a smooth field, relative error
+/// below 1e-5). The energy is zero at the preferred radius R = 2/C0 = 0.5 up to the squared
+/// curvature error (below 1% of the energy at R = 0.45 or 0.55, and falling with the level)
+/// and minimal there: positive C0 favours convex spheres.
+#[test]
+fn helfrich_sphere_energy_and_loads() {
+    let k = 5e-3;
+    let smooth = |x: &[Point]| -> Vec<Point> {
+        x.iter()
+            .map(|p| Point::new(p.x * p.x + 0.3, p.y * p.z, p.z.sin() + p.x))
+            .collect()
+    };
+    let mut weak = Vec::new();
+    let mut preferred = Vec::new();
+    for level in [2, 3, 4] {
+        let (shape, quad) = build(ShapeKind::Sphere, level);
+        let x = &shape.control;
+        let h0 = Helfrich::new(quad.clone(), k, 0.0).unwrap();
+        let h4 = Helfrich::new(quad.clone(), k, 4.0).unwrap();
+        let w1 = h0.energy(x).unwrap();
+        for r in [0.3, 2.0, 7.0] {
+            let scaled: Vec<Point> = x.iter().map(|p| p * r).collect();
+            let wr = h0.energy(&scaled).unwrap();
+            assert!(
+                ((wr - w1) / w1).abs() < 1e-13,
+                "not scale invariant: {wr} vs {w1}"
+            );
+        }
+        let rel = w1 / (8.0 * PI * k) - 1.0;
+        let (_, f0) = forces(&h0, x);
+        let (w4, f4) = forces(&h4, x);
+        let fx: f64 = f0.iter().zip(x).map(|(f, x)| f.dot(x)).sum();
+        let fxs: f64 = f0.iter().zip(x).map(|(f, x)| f.norm() * x.norm()).sum();
+        let delta = smooth(x);
+        let work = |f: &[Point]| f.iter().zip(&delta).map(|(a, b)| a.dot(b)).sum::<f64>();
+        let weak0 = (work(&f0) / work(&f4)).abs();
+        // Analytic virtual work of the uniform load -8k n: int (-8k n).delta dS, with the
+        // Loop field delta = sum delta_i N_i.
+        let pts = quad.points(x).unwrap();
+        let mut exact_work = 0.0;
+        let mut flat = 0;
+        for row in &quad.tabulation().elements {
+            for q in row {
+                let (p, wj) = &pts[flat];
+                flat += 1;
+                let d: Point = q
+                    .basis
+                    .indices
+                    .iter()
+                    .zip(&q.basis.value)
+                    .map(|(&j, &c)| delta[j] * c)
+                    .sum();
+                exact_work += wj * (-8.0 * k) * p.normal().dot(&d);
+            }
+        }
+        let weak4 = (work(&f4) / exact_work - 1.0).abs();
+        let mass = MassMatrix::new(&quad, x).unwrap();
+        let q0 = mass.solve(&f0);
+        let q4 = mass.solve(&f4);
+        let dq: Vec<Point> = q4.iter().zip(&q0).map(|(a, b)| a - b).collect();
+        let load = h4.sphere_normal_load(1.0);
+        assert!((load + 8.0 * k).abs() < 1e-15);
+        let (el2, emax) = field_error(&quad, x, &dq, |p| p.normal() * load);
+        let (full_l2, _) = field_error(&quad, x, &q4, |p| p.normal() * load);
+        println!(
+            "level {level}: C0 = 0: W/(8 pi k) - 1 = {rel:.2e}, sum F.X/sum |F||X| = {:.1e}, weak residual {weak0:.1e}, RMS |q|/(8k) = {:.2e}",
+            fx / fxs,
+            rms(&quad, x, &q0) / (8.0 * k)
+        );
+        println!(
+            "          C0 = 4: W/analytic - 1 = {:.1e}, C0-part load error L2 {el2:.2e} max {emax:.2e}, full load L2 {full_l2:.2e}, weak {weak4:.1e}",
+            w4 / h4.sphere_energy(1.0) - 1.0
+        );
+        assert!(rel.abs() < [1.1e-4, 1.7e-5, 3.2e-6][level - 2], "{rel:e}");
+        assert!((fx / fxs).abs() < 1e-11);
+        assert!(weak0 < [8e-7, 1.8e-7, 4e-8][level - 2], "{weak0:e}");
+        assert!(weak4 < 1e-5, "{weak4:e}");
+        assert!((w4 / h4.sphere_energy(1.0) - 1.0).abs() < 1e-4);
+        assert!(el2 < C0_PART_L2[level - 2] * 1.35, "{el2:e}");
+        weak.push(weak0);
+        if level < 4 {
+            // Preferred radius 2/C0: zero energy (discretisation level) and minimal.
+            let at = |r: f64| {
+                let y: Vec<Point> = x.iter().map(|p| p * r).collect();
+                h4.energy(&y).unwrap()
+            };
+            let (wm, wz, wp) = (at(0.45), at(0.5), at(0.55));
+            println!("          W(0.45) = {wm:.3e}, W(0.5) = {wz:.3e}, W(0.55) = {wp:.3e}");
+            // W(0.5) = (k/2) int (2 H_h + C0)^2 dS is quadratic in the curvature error.
+            assert!(wz < 1e-2 * wm && wz < 1e-2 * wp);
+            preferred.push(wz);
+            // Away from the minimum the analytic energy plus that same additive
+            // curvature-error energy.
+            for (r, wr) in [(0.45, wm), (0.55, wp)] {
+                let dev = (wr - h4.sphere_energy(r)).abs();
+                assert!(
+                    dev < 1.5 * wz,
+                    "R = {r}: |W - analytic| = {dev:e}, W(0.5) = {wz:e}"
+                );
+            }
+        }
+    }
+    assert!(
+        weak[0] > 3.0 * weak[1] && weak[1] > 3.0 * weak[2],
+        "{weak:?}"
+    );
+    assert!(preferred[1] < preferred[0] / 2.0, "{preferred:?}");
+}
+
+/// Measured L2 errors of the C0-dependent Helfrich load on the sphere at levels 2, 3, 4.
+const C0_PART_L2: [f64; 3] = [6.63e-4, 3.19e-4, 6.52e-4];
+
+/// The divergence operator: `D x = 2 A_j` and `sum_j (D x)_j = 2 S` (div_s x = 2 exactly),
+/// `D (U + Omega x x) = 0`, and `D^T gamma` is the derivative of `int gamma dS` (minus the
+/// tension force). All exact identities: rounding-level bounds.
+#[test]
+fn divergence_operator_identities() {
+    for level in [2, 3] {
+        let (_, quad, cur) = perturbed_biconcave(level, 13);
+        let div = Divergence::new(&quad, &cur).unwrap();
+        let s = area::area(&quad, &cur, None).unwrap();
+        let dx = div.apply(&cur);
+        let total: f64 = dx.iter().sum();
+        assert!(
+            (total / (2.0 * s) - 1.0).abs() < 1e-13,
+            "{total} vs {}",
+            2.0 * s
+        );
+        for (d, a) in dx.iter().zip(div.nodal_areas()) {
+            assert!((d - 2.0 * a).abs() < 1e-13 * s);
+        }
+        let omega = Vector3::new(0.3, -0.8, 1.7);
+        let u = Vector3::new(1.0, 2.0, -0.5);
+        let rigid: Vec<Point> = cur.iter().map(|x| u + omega.cross(x)).collect();
+        let dr = div.apply(&rigid);
+        let rel = dr.iter().map(|v| v.abs()).fold(0.0, f64::max)
+            / dx.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        println!(
+            "level {level}: sum D x / 2S - 1 = {:.1e}, |D rigid| / |D x| = {rel:.1e}",
+            total / (2.0 * s) - 1.0
+        );
+        assert!(rel < 1e-13);
+        let mut rng = Xorshift::new(2);
+        let gamma: Vec<f64> = (0..cur.len()).map(|_| rng.next_f64()).collect();
+        let (_, f) = forces(&SurfaceTension::new(quad.clone(), &gamma).unwrap(), &cur);
+        let dtg = div.apply_transpose(&gamma);
+        let dev = f
+            .iter()
+            .zip(&dtg)
+            .map(|(a, b)| (a + b).norm())
+            .fold(0.0, f64::max)
+            / max_norm(&f);
+        assert!(dev < 1e-12, "{dev:e}");
+    }
+}
+
+/// The tension solve. (a) Perturbed biconcave, drag mobility: after the solve the projected
+/// velocity has zero weak divergence to the GMRES tolerance (1e-10, recomputed here from the
+/// returned velocity), and projecting again changes nothing. (b) A target divergence (local
+/// area relaxation) is met to the same tolerance. (c) Unit sphere, drag 1, free velocity x
+/// (uniform expansion): the tension that stops the expansion is gamma = c R^2/2 = 0.5 (from
+/// f = 2 gamma H n = -2 gamma n); measured spread 2.8e-4 / 1.8e-4 at levels 2 / 3 (the
+/// valence-5 curvature defect); bound 1e-3. (d) The constant mode: with a mobility that
+/// conserves the area gradient it is exactly null, is detected (response < 1e-8) and
+/// deflated, and the solve still reaches the tolerance; with a volume-conserving mobility on
+/// the discrete sphere it is nearly null (response ~1e-4), is not deflated, and is solved.
+#[test]
+fn tension_solve_projects_onto_divergence_free_velocities() {
+    let params = TensionParams::default();
+    let tol = params.gmres.rel_tol;
+    for level in [2, 3] {
+        let (_, quad, cur) = perturbed_biconcave(level, 17);
+        let mass = Arc::new(MassMatrix::new(&quad, &cur).unwrap());
+        let solver = TensionSolver::new(&quad, &cur, mass.clone(), params).unwrap();
+        let v_free: Vec<Point> = cur
+            .iter()
+            .map(|x| Point::new(x.x * x.y, x.z * x.z, (2.0 * x.x).sin()))
+            .collect();
+        let drag = LocalDrag::new(2.0).unwrap();
+        let sol = solver.solve(&drag, &v_free, None).unwrap();
+        let d_free = solver.divergence().apply(&v_free);
+        let d_proj = solver.divergence().apply(&sol.velocity);
+        let ratio = norm(&d_proj) / norm(&d_free);
+        println!(
+            "level {level}: {:?}, |D v| / |D v_free| = {ratio:.2e}",
+            sol.report
+        );
+        assert!(ratio < 1.5 * tol, "{ratio:e}");
+        assert!(!sol.report.deflated);
+        let again = solver.solve(&drag, &sol.velocity, None).unwrap();
+        let change = again
+            .velocity
+            .iter()
+            .zip(&sol.velocity)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max)
+            / max_norm(&sol.velocity);
+        assert!(change < 1e-9, "second projection changed v by {change:e}");
+        // (b) local area relaxation target.
+        let reference: Vec<f64> = solver
+            .divergence()
+            .nodal_areas()
+            .iter()
+            .map(|a| a * 1.01)
+            .collect();
+        let target = solver.local_area_target(&reference, 0.5).unwrap();
+        let sol = solver.solve(&drag, &v_free, Some(&target)).unwrap();
+        let res: Vec<f64> = solver
+            .divergence()
+            .apply(&sol.velocity)
+            .iter()
+            .zip(&target)
+            .map(|(d, t)| d - t)
+            .collect();
+        let b: Vec<f64> = d_free.iter().zip(&target).map(|(d, t)| d - t).collect();
+        assert!(norm(&res) / norm(&b) < 1.5 * tol);
+    }
+    for level in [2, 3] {
+        let (sphere, quad) = build(ShapeKind::Sphere, level);
+        let x = &sphere.control;
+        let mass = Arc::new(MassMatrix::new(&quad, x).unwrap());
+        let solver = TensionSolver::new(&quad, x, mass.clone(), params).unwrap();
+        // (c) uniform expansion.
+        let sol = solver
+            .solve(&LocalDrag::new(1.0).unwrap(), x, None)
+            .unwrap();
+        let spread = sol
+            .tension
+            .iter()
+            .map(|g| (g - 0.5).abs())
+            .fold(0.0, f64::max);
+        println!("sphere level {level}: expansion tension max |gamma - 0.5| = {spread:.2e}");
+        assert!(spread < 1e-3);
+        assert!(sol.report.divergence_residual < 1.5 * tol);
+        // (d) exactly null constant mode.
+        let n = x.len();
+        let mut ha = vec![Point::zeros(); n];
+        area::area(&quad, x, Some(&mut ha)).unwrap();
+        let mob = ProjectedDrag::new(1.0, &mass, ha).unwrap();
+        let mut rng = Xorshift::new(4);
+        let v_free = mob.velocity(&rng.points(n)).unwrap();
+        let sol = solver.solve(&mob, &v_free, None).unwrap();
+        println!("   area-conserving mobility: {:?}", sol.report);
+        assert!(sol.report.deflated && sol.report.constant_mode_response < 1e-12);
+        assert!(sol.report.divergence_residual < 1.5 * tol);
+        assert!(
+            sol.tension.iter().sum::<f64>().abs() < 1e-12 * norm(&sol.tension) * (n as f64).sqrt()
+        );
+        // Forcing the deflation off must not be needed to converge, but the detector must
+        // not fire on the merely near-null volume-conserving case.
+        let mut hv = vec![Point::zeros(); n];
+        area::volume(&quad, x, Some(&mut hv)).unwrap();
+        let mob = ProjectedDrag::new(1.0, &mass, hv).unwrap();
+        let v_free = mob.velocity(&rng.points(n)).unwrap();
+        let sol = solver.solve(&mob, &v_free, None).unwrap();
+        println!("   volume-conserving mobility: {:?}", sol.report);
+        assert!(!sol.report.deflated);
+        assert!(
+            sol.report.constant_mode_response > 1e-7 && sol.report.constant_mode_response < 1e-3
+        );
+        assert!(sol.report.divergence_residual < 1.5 * tol);
+        let forced = TensionSolver::new(
+            &quad,
+            x,
+            mass.clone(),
+            TensionParams {
+                null_mode: NullMode::Ignore,
+                ..params
+            },
+        )
+        .unwrap()
+        .solve(&mob, &v_free, None)
+        .unwrap();
+        assert!(forced.report.divergence_residual < 1.5 * tol);
+    }
+}
+
+fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+/// Sliding. With C_f = +inf the cytoskeleton velocity is the bilayer velocity bit for bit;
+/// with C_f = 1e12 the difference is exactly the O(1/C_f) sliding term (w(C_f) = w(1)/C_f
+/// to rounding), i.e. v_SC equals v_BL up to 1e-12 relative, the size of that term. The
+/// sliding velocity is tangential: its normal part is a discretisation error of the L2
+/// projection, measured on a smoothly deformed discocyte as `||w.n|| / ||w||` = 5.7e-2,
+/// 1.1e-2, 6.3e-4 at levels 2, 3, 4 (while the force density itself has a normal fraction
+/// 0.4); bounds 0.08 / 0.02 and a factor >= 3 per level.
+#[test]
+fn sliding_limits_and_tangentiality() {
+    let mut fractions = Vec::new();
+    for level in [2, 3] {
+        let (shape, quad) = build(ShapeKind::Biconcave, level);
+        // A smooth in-plane-and-normal deformation of the discocyte (a random control-point
+        // perturbation would give a force density that the level does not resolve).
+        let cur: Vec<Point> = shape
+            .control
+            .iter()
+            .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
+            .collect();
+        let sk = Hyperelastic::new(
+            quad.clone(),
+            HyperelasticLaw::Skalak {
+                shear_modulus: 1.0,
+                area_ratio: 2.0,
+            },
+            &shape.control,
+        )
+        .unwrap();
+        let (_, f) = forces(&sk, &cur);
+        let mass = Arc::new(MassMatrix::new(&quad, &cur).unwrap());
+        let q = mass.solve(&f);
+        let sliding = Sliding::new(quad.clone(), &cur, mass.clone()).unwrap();
+        let v_bl: Vec<Point> = cur
+            .iter()
+            .map(|x| Point::new(-x.y, x.x, 0.1 * x.z))
+            .collect();
+        let v_inf = sliding
+            .cytoskeleton_velocity(&v_bl, &q, f64::INFINITY)
+            .unwrap();
+        assert!(v_inf == v_bl);
+        let w1 = sliding.sliding_velocity(&q, 1.0).unwrap();
+        let v_big = sliding.cytoskeleton_velocity(&v_bl, &q, 1e12).unwrap();
+        let vmax = max_norm(&v_bl);
+        let dev = v_big
+            .iter()
+            .zip(&v_bl)
+            .zip(&w1)
+            .map(|((a, b), w)| (a - b - w / 1e12).norm())
+            .fold(0.0, f64::max);
+        let diff = v_big
+            .iter()
+            .zip(&v_bl)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        println!(
+            "level {level}: C_f = 1e12: |v_SC - v_BL|/|v_BL| = {:.1e}, |v_SC - v_BL - w(1)/C_f| / |v_BL| = {:.1e}",
+            diff / vmax,
+            dev / vmax
+        );
+        assert!(dev <= 4.0 * f64::EPSILON * vmax);
+        assert!(diff / vmax < 1e-11);
+        let w10 = sliding.sliding_velocity(&q, 10.0).unwrap();
+        for (a, b) in w10.iter().zip(&w1) {
+            assert!((a * 10.0 - b).norm() <= 1e-14 * max_norm(&w1));
+        }
+        let frac_w = sliding.normal_fraction(&w1).unwrap();
+        let frac_q = sliding.normal_fraction(&q).unwrap();
+        println!("   normal fraction: force density {frac_q:.2e}, sliding velocity {frac_w:.2e}");
+        assert!(frac_w < [0.08, 0.02][level - 2], "{frac_w:e}");
+        assert!(frac_q > 0.3);
+        fractions.push(frac_w);
+        assert!(matches!(
+            sliding.sliding_velocity(&q, 0.0),
+            Err(MembraneError::InvalidParameter {
+                name: "friction",
+                ..
+            })
+        ));
+    }
+    assert!(fractions[1] < fractions[0] / 3.0, "{fractions:?}");
+}
+
+/// Reference map under a pure rigid sliding: the mesh (a sphere) is at rest and the bilayer
+/// rotates with angular velocity Omega, so w = v_SC - v_BL = -Omega x x. The bilayer starts
+/// prestressed, with reference map rho_0(x) = L x (L = diag(1.2, 1, 0.9)); its labels rotate
+/// with it, so the exact map is rho(x, t) = L Q(t)^T x, i.e. R_i(t) = L Q(t)^T X_i (Loop
+/// surfaces are affine invariant), with Q(t) the rotation by Omega t (module doc of
+/// `reference_map`). Integrated with RK4, dt = 0.05, to t = 1 (a rotation of 1.07 rad).
+/// Errors: RK4 (~dt^4) and the non-tangential part of Omega x x on the discrete sphere (the
+/// rate sees only the tangential part); measured 6.5e-4 and 1.6e-4 at levels 2 and 3
+/// (rate 2, so the geometric part dominates); bounds 1.5x those.
+/// Then the bilayer's elastic forces (the prestress pattern must turn with the material):
+/// against the advected map they match those against the exact map, while a frozen
+/// (non-advected) map is wrong by O(1). (The total energy cannot tell: on a sphere it does
+/// not depend on how the ellipsoidal reference is turned.)
+#[test]
+fn reference_map_follows_rigid_sliding() {
+    let omega = Vector3::new(0.2, -0.3, 1.0);
+    let l = Matrix3::from_diagonal(&Vector3::new(1.2, 1.0, 0.9));
+    let mut errors = Vec::new();
+    for level in [2, 3] {
+        let (sphere, quad) = build(ShapeKind::Sphere, level);
+        let x = &sphere.control;
+        let mass = Arc::new(MassMatrix::new(&quad, x).unwrap());
+        let map = ReferenceMap::new(quad.clone(), x, mass).unwrap();
+        let w: Vec<Point> = x.iter().map(|p| -omega.cross(p)).collect();
+        let r0: Vec<Point> = x.iter().map(|p| l * p).collect();
+        let mut r = r0.clone();
+        let (dt, steps) = (0.05, 20);
+        let add = |a: &[Point], b: &[Point], s: f64| -> Vec<Point> {
+            a.iter().zip(b).map(|(p, q)| p + q * s).collect()
+        };
+        for _ in 0..steps {
+            let k1 = map.rate(&r, &w).unwrap();
+            let k2 = map.rate(&add(&r, &k1, dt / 2.0), &w).unwrap();
+            let k3 = map.rate(&add(&r, &k2, dt / 2.0), &w).unwrap();
+            let k4 = map.rate(&add(&r, &k3, dt), &w).unwrap();
+            for i in 0..r.len() {
+                r[i] += (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) * (dt / 6.0);
+            }
+        }
+        let t = dt * steps as f64;
+        let q_t: Matrix3<f64> = *Rotation3::from_scaled_axis(omega * t).matrix();
+        let exact: Vec<Point> = x.iter().map(|p| l * (q_t.transpose() * p)).collect();
+        let err = r
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        let moved = r0
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        let law = HyperelasticLaw::Skalak {
+            shear_modulus: 1.0,
+            area_ratio: 2.0,
+        };
+        let bilayer_forces = |reference: &[Point]| {
+            forces(&Hyperelastic::new(quad.clone(), law, reference).unwrap(), x).1
+        };
+        let (f_adv, f_exact, f_frozen) = (
+            bilayer_forces(&r),
+            bilayer_forces(&exact),
+            bilayer_forces(&r0),
+        );
+        let dev = |a: &[Point]| {
+            a.iter()
+                .zip(&f_exact)
+                .map(|(p, q)| (p - q).norm())
+                .fold(0.0, f64::max)
+                / max_norm(&f_exact)
+        };
+        println!(
+            "level {level}: max |R - L Q^T X| = {err:.2e} (labels moved by {moved:.2}); bilayer force vs exact map: advected {:.1e}, frozen {:.2}",
+            dev(&f_adv),
+            dev(&f_frozen)
+        );
+        errors.push(err);
+        assert!(dev(&f_adv) < 0.02, "{:e}", dev(&f_adv));
+        assert!(dev(&f_frozen) > 0.3);
+    }
+    assert!(
+        errors[0] < 1.5 * MAP_ERR[0] && errors[1] < 1.5 * MAP_ERR[1],
+        "{errors:?}"
+    );
+}
+
+/// Measured reference-map errors at levels 2 and 3 (see the test above).
+const MAP_ERR: [f64; 2] = [6.5e-4, 1.6e-4];
+
+/// Bad inputs give typed errors that name the value.
+#[test]
+fn invalid_inputs_are_reported() {
+    let (shape, quad) = build(ShapeKind::Sphere, 1);
+    let err = Hyperelastic::new(
+        quad.clone(),
+        HyperelasticLaw::Skalak {
+            shear_modulus: -1.0,
+            area_ratio: 2.0,
+        },
+        &shape.control,
+    )
+    .unwrap_err();
+    assert!(matches!(
+        err,
+        MembraneError::InvalidParameter {
+            name: "shear_modulus",
+            value,
+            ..
+        } if value == -1.0
+    ));
+    assert!(err.to_string().contains("-1") && err.to_string().contains("allowed"));
+    let e = Helfrich::new(quad.clone(), 1.0, 0.0).unwrap();
+    assert!(matches!(
+        e.energy(&shape.control[1..]),
+        Err(MembraneError::WrongControlCount { got, expected }) if got + 1 == expected
+    ));
+    let collapsed = vec![Point::zeros(); shape.control.len()];
+    assert!(matches!(
+        e.energy(&collapsed),
+        Err(MembraneError::DegenerateSurface { .. })
+    ));
+    assert!(matches!(
+        Hyperelastic::new(
+            quad.clone(),
+            HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
+            &collapsed
+        ),
+        Err(MembraneError::DegenerateReference { .. })
+    ));
+    assert!(LocalDrag::new(0.0).is_err());
+    assert!(AreaConstraint::new(quad.clone(), 1.0, -2.0).is_err());
+}
+
+/// Mass matrix: partition of unity (`sum M_ij = S`), symmetry, and the L2 projection of a
+/// Loop field returns its coefficients (rounding-level bounds).
+#[test]
+fn mass_matrix_projection_is_exact_on_the_loop_space() {
+    let (_, quad, cur) = perturbed_biconcave(3, 3);
+    let mass = MassMatrix::new(&quad, &cur).unwrap();
+    let m = mass.matrix();
+    let total: f64 = m.values().iter().sum();
+    let s = area::area(&quad, &cur, None).unwrap();
+    assert!((total / s - 1.0).abs() < 1e-13);
+    for i in (0..m.nrows()).step_by(37) {
+        for (j, v) in m.row(i) {
+            assert_eq!(v, m.get(j, i));
+        }
+    }
+    let mut rng = Xorshift::new(8);
+    let c = rng.points(cur.len());
+    let f = mass.apply(&c);
+    let back = mass.solve(&f);
+    let err = back
+        .iter()
+        .zip(&c)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    assert!(err < 1e-11, "{err:e}");
+}
