@@ -31,6 +31,25 @@ pub struct Cli {
 enum Command {
     /// Build a shape, print its measures as one JSON object, optionally export a VTU.
     Shape(ShapeArgs),
+    /// Benchmarks: print one JSON object per line and measured part.
+    Bench(BenchArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct BenchArgs {
+    #[command(subcommand)]
+    what: BenchCommand,
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Membrane mechanics: cost and finite-difference error of each part (skalak,
+    /// neo-hookean, helfrich, area, tension, sliding, mass) on the perturbed discocyte.
+    Membrane {
+        /// Subdivision levels, comma separated (1..=5).
+        #[arg(long, value_delimiter = ',', default_value = "2,3")]
+        levels: Vec<usize>,
+    },
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -78,7 +97,20 @@ const MAX_TOTAL_LEVEL: usize = 8;
 pub fn run(cli: Cli) -> CliResult {
     match cli.command {
         Command::Shape(args) => shape(args),
+        Command::Bench(args) => match args.what {
+            BenchCommand::Membrane { levels } => {
+                print_records(rbcflow::bench::membrane::run(&levels)?)
+            }
+        },
     }
+}
+
+/// Prints benchmark records, one JSON object per line.
+fn print_records(records: Vec<serde_json::Value>) -> CliResult {
+    for r in records {
+        println!("{r}");
+    }
+    Ok(())
 }
 
 fn shape(args: ShapeArgs) -> CliResult {

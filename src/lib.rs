@@ -9,6 +9,7 @@
 //! volume, moments) -> [`shapes`] (sphere, spheroid, Evans-Fung discocyte) -> [`sample`]
 //! (display triangulations) -> [`io`] (VTU). Physics modules do no I/O.
 
+pub mod bench;
 pub mod error;
 pub mod io;
 pub mod linalg;

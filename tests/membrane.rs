@@ -1005,3 +1005,53 @@ fn mass_matrix_projection_is_exact_on_the_loop_space() {
         .fold(0.0, f64::max);
     assert!(err < 1e-11, "{err:e}");
 }
+
+/// `rbcflow bench membrane --levels 2` prints one JSON object per line and part, with the
+/// required fields; finite-difference errors meet the bound; a bad level is
+/// rejected naming the allowed range.
+#[test]
+fn bench_membrane_prints_one_record_per_part() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+        .args(["bench", "membrane", "--levels", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let records: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("one JSON object per line"))
+        .collect();
+    let parts: Vec<&str> = records
+        .iter()
+        .map(|r| r["part"].as_str().unwrap())
+        .collect();
+    for p in [
+        "skalak",
+        "neo-hookean",
+        "helfrich",
+        "area",
+        "tension",
+        "sliding",
+    ] {
+        assert!(parts.contains(&p), "missing part {p}: {parts:?}");
+    }
+    for r in &records {
+        assert_eq!(r["level"], 2);
+        assert!(r["seconds"].as_f64().unwrap() > 0.0);
+        assert!(r.get("fd_rel_error").is_some());
+        if let Some(e) = r["fd_rel_error"].as_f64() {
+            assert!(e < 1e-6, "{r}");
+        }
+    }
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+        .args(["bench", "membrane", "--levels", "2,9"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains('9') && err.contains("1..=5"), "{err}");
+}

@@ -77,6 +77,23 @@ pub struct Divergence {
     nodal_areas: Vec<f64>,
 }
 
+/// Nodal areas `A_j = int_S N_j dS` alone (the quantity whose Jacobian is `D`).
+pub fn nodal_areas(quad: &MembraneQuadrature, ctrl: &[Point]) -> Result<Vec<f64>, MembraneError> {
+    let pts = quad.points(ctrl)?;
+    let mut a = vec![0.0; quad.n_control()];
+    let mut flat = 0;
+    for row in &quad.tabulation().elements {
+        for q in row {
+            let wj = pts[flat].1;
+            flat += 1;
+            for (&j, &v) in q.basis.indices.iter().zip(&q.basis.value) {
+                a[j] += wj * v;
+            }
+        }
+    }
+    Ok(a)
+}
+
 /// Flattens points to `[x0, y0, z0, x1, ...]`.
 pub fn flatten(v: &[Point]) -> Vec<f64> {
     v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
