@@ -770,7 +770,8 @@ fn norm(x: &[f64]) -> f64 {
 /// sliding velocity is tangential: its normal part is a discretisation error of the L2
 /// projection, measured on a smoothly deformed discocyte as `||w.n|| / ||w||` = 5.7e-2,
 /// 1.1e-2, 6.3e-4 at levels 2, 3, 4 (while the force density itself has a normal fraction
-/// 0.4); bounds 0.08 / 0.02 and a factor >= 3 per level.
+/// 0.4); bounds 0.08 / 0.02 and a factor >= 3 per level. And the sign: sliding alone
+/// (bilayer at rest) lowers the cytoskeleton's elastic energy.
 #[test]
 fn sliding_limits_and_tangentiality() {
     let mut fractions = Vec::new();
@@ -829,6 +830,13 @@ fn sliding_limits_and_tangentiality() {
         for (a, b) in w10.iter().zip(&w1) {
             assert!((a * 10.0 - b).norm() <= 1e-14 * max_norm(&w1));
         }
+        // Sliding relaxes the cytoskeleton: with the bilayer at rest the energy rate is
+        // dW/dt = -F . w = -(1/C_f) q^T T q <= 0 (T is positive semi-definite).
+        let power: f64 = f.iter().zip(&w1).map(|(a, b)| a.dot(b)).sum();
+        assert!(
+            power > 0.0,
+            "sliding increases the cytoskeleton energy: F.w = {power:e}"
+        );
         let frac_w = sliding.normal_fraction(&w1).unwrap();
         let frac_q = sliding.normal_fraction(&q).unwrap();
         println!("   normal fraction: force density {frac_q:.2e}, sliding velocity {frac_w:.2e}");

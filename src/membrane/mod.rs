@@ -143,12 +143,14 @@ pub(crate) fn check_positive(
 
 /// Quadrature used by the membrane terms.
 ///
-/// Default: degree 6 (the 12-point rule) and 3 rings resolved at the valence-5 corners.
-/// Measured (see `docs/design.md`, "Membrane mechanics"): against degree 8 / depth 8 the
-/// Helfrich sphere energy changes by < 2e-4 relative and the inflated-sphere load by < 1e-4
-/// at level 3, while the number of quadrature points drops from 68 000 to about 22 000.
-/// Finite-difference force checks are exact for any choice (the force is the derivative of
-/// the discrete energy, whatever the quadrature).
+/// Default: degree 6 (the 12-point rule, exact for the degree-6 polynomials `a_1 x a_2` of
+/// regular elements) and 3 rings resolved at the valence-5 corners (corner share 1/64 of
+/// those 60 elements). Measured on the sphere against degree 12 / depth 10 (`docs/design.md`,
+/// "Membrane mechanics"): the Helfrich energy error `W/(8 pi k_b) - 1` changes from
+/// 8.28e-6 to 8.23e-6 at level 3 and the inflated-sphere load error from 5.25e-4 to
+/// 5.23e-4, i.e. the quadrature error is far below the discretisation error, with 21 840
+/// instead of 150 920 points. Finite-difference force checks are exact for any choice (the
+/// force is the derivative of the discrete energy, whatever the quadrature).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct MechanicsParams {
     /// Triangle rule and ring depth.
