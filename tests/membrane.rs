@@ -597,7 +597,8 @@ const C0_PART_L2: [f64; 3] = [6.63e-4, 3.19e-4, 6.52e-4];
 
 /// The divergence operator: `D x = 2 A_j` and `sum_j (D x)_j = 2 S` (div_s x = 2 exactly),
 /// `D (U + Omega x x) = 0`, and `D^T gamma` is the derivative of `int gamma dS` (minus the
-/// tension force). All exact identities: rounding-level bounds.
+/// tension force); all exact identities, rounding-level bounds. And `D` is the Jacobian of
+/// the nodal areas `A_j = int N_j dS` (finite differences, bound 1e-6).
 #[test]
 fn divergence_operator_identities() {
     for level in [2, 3] {
@@ -626,6 +627,23 @@ fn divergence_operator_identities() {
         );
         assert!(rel < 1e-13);
         let mut rng = Xorshift::new(2);
+        // D is the Jacobian of the nodal areas (so dA_j/dt = (D v)_j exactly, which the
+        // local area correction relies on): central differences, h = 1e-5.
+        let d = rng.points(cur.len());
+        let h = 1e-5;
+        let shift = |s: f64| -> Vec<Point> { cur.iter().zip(&d).map(|(x, v)| x + v * s).collect() };
+        let ap = rbcflow::membrane::incompressibility::nodal_areas(&quad, &shift(h)).unwrap();
+        let am = rbcflow::membrane::incompressibility::nodal_areas(&quad, &shift(-h)).unwrap();
+        let dd = div.apply(&d);
+        let fd: Vec<f64> = ap
+            .iter()
+            .zip(&am)
+            .map(|(p, m)| (p - m) / (2.0 * h))
+            .collect();
+        let diff: Vec<f64> = fd.iter().zip(&dd).map(|(a, b)| a - b).collect();
+        let rel_fd = norm(&diff) / norm(&dd);
+        println!("   |FD(A_j) - D d| / |D d| = {rel_fd:.1e}");
+        assert!(rel_fd < 1e-6, "{rel_fd:e}");
         let gamma: Vec<f64> = (0..cur.len()).map(|_| rng.next_f64()).collect();
         let (_, f) = forces(&SurfaceTension::new(quad.clone(), &gamma).unwrap(), &cur);
         let dtg = div.apply_transpose(&gamma);
