@@ -5,7 +5,7 @@
 //!
 //! | part | `seconds` | `fd_rel_error` |
 //! |---|---|---|
-//! | `mass` | assemble + factorise `M` | `|M^-1 M c - c| / |c|` (not a finite difference) |
+//! | `mass` | assemble + factorise `M` | none (`null`); `roundtrip_rel_error` = `|M^-1 M c - c| / |c|` instead |
 //! | `skalak` (G_s = 1, C = 2), `neo-hookean` (G_s = 1), `helfrich` (K = 5e-3, C0 = 4), `area` (k_s = 167) | one energy + nodal forces | central difference along `F` (h = 1e-5), relative |
 //! | `tension` | one Schur-complement solve (drag mobility) | central difference of the nodal areas against `D d`, relative |
 //! | `sliding` | one sliding velocity (projection + mass solve) | none (`null`); `normal_fraction` instead |
@@ -102,7 +102,8 @@ fn level_records(level: usize) -> Result<Vec<Value>, BenchError> {
         .sqrt()
         / c.iter().map(|v| v.norm_squared()).sum::<f64>().sqrt();
     let (solve_s, _) = median_time(5, || mass.solve(&c));
-    let mut r = base("mass", mass_s, Some(proj_err));
+    let mut r = base("mass", mass_s, None);
+    r["roundtrip_rel_error"] = json!(proj_err);
     r["solve_seconds"] = json!(solve_s);
     r["tabulation_seconds"] = json!(quad_s);
     r["nonzeros"] = json!(mass.matrix().nnz());
