@@ -31,7 +31,7 @@ pub struct Cli {
 enum Command {
     /// Build a shape, print its measures as one JSON object, optionally export a VTU.
     Shape(ShapeArgs),
-    /// Measure cost and accuracy; one JSON object per line.
+    /// Measure cost and accuracy; one JSON object per line and measured part.
     #[command(subcommand)]
     Bench(BenchCommand),
 }
@@ -47,6 +47,13 @@ enum BenchCommand {
         /// Viscosity ratios, comma separated.
         #[arg(long, value_delimiter = ',', default_value = "1,5")]
         lambdas: Vec<f64>,
+    },
+    /// Membrane mechanics: cost and finite-difference error of each part (skalak,
+    /// neo-hookean, helfrich, area, tension, sliding, mass) on the perturbed discocyte.
+    Membrane {
+        /// Subdivision levels, comma separated (1..=5).
+        #[arg(long, value_delimiter = ',', default_value = "2,3")]
+        levels: Vec<usize>,
     },
 }
 
@@ -96,7 +103,18 @@ pub fn run(cli: Cli) -> CliResult {
     match cli.command {
         Command::Shape(args) => shape(args),
         Command::Bench(BenchCommand::Stokes { levels, lambdas }) => bench_stokes(&levels, &lambdas),
+        Command::Bench(BenchCommand::Membrane { levels }) => {
+            print_records(rbcflow::bench::membrane::run(&levels)?)
+        }
     }
+}
+
+/// Prints benchmark records, one JSON object per line.
+fn print_records(records: Vec<serde_json::Value>) -> CliResult {
+    for r in records {
+        println!("{r}");
+    }
+    Ok(())
 }
 
 fn shape(args: ShapeArgs) -> CliResult {

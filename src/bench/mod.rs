@@ -1,6 +1,24 @@
-//! Measurements behind `rbcflow bench`: each returns plain records, the CLI prints them.
+//! Measurements behind `rbcflow bench`: each returns plain records (one JSON object per
+//! line once printed by the CLI). Timings are of one evaluation or solve (medians over a few
+//! repeats where cheap); accuracy fields come from the same run.
 
+pub mod membrane;
 pub mod stokes;
+
+use std::time::Instant;
+
+/// Median wall time (seconds) of `repeats` runs of `f` (its last result is returned).
+pub(crate) fn median_time<T>(repeats: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut times = Vec::with_capacity(repeats.max(1));
+    let mut out = None;
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        out = Some(f());
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(|a, b| a.total_cmp(b));
+    (times[times.len() / 2], out.expect("at least one run"))
+}
 
 /// Peak resident memory of this process in MiB (Linux `VmHWM`), if available.
 pub fn peak_mem_mb() -> Option<f64> {
