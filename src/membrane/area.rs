@@ -148,7 +148,7 @@ impl AreaConstraint {
     /// The isotropic tension `k_s (S - S0)/S0` at `ctrl`.
     pub fn tension(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
         let s = area(&self.quad, ctrl, None)?;
-        Ok(self.modulus * (s - self.reference_area) / self.reference_area)
+        Ok(quadratic_penalty(self.modulus, s, self.reference_area).1)
     }
 }
 
@@ -159,17 +159,22 @@ impl MembraneEnergy for AreaConstraint {
 
     fn energy(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
         let s = area(&self.quad, ctrl, None)?;
-        let d = s - self.reference_area;
-        Ok(0.5 * self.modulus * d * d / self.reference_area)
+        Ok(quadratic_penalty(self.modulus, s, self.reference_area).0)
     }
 
     fn forces(&self, ctrl: &[Point], forces: &mut [Point]) -> Result<f64, MembraneError> {
         let s = area(&self.quad, ctrl, Some(forces))?;
-        let d = s - self.reference_area;
-        let t = self.modulus * d / self.reference_area;
+        let (w, t) = quadratic_penalty(self.modulus, s, self.reference_area);
         forces.iter_mut().for_each(|f| *f *= -t);
-        Ok(0.5 * self.modulus * d * d / self.reference_area)
+        Ok(w)
     }
+}
+
+/// `W = (k/2)(Q - Q0)^2/Q0` and its derivative `dW/dQ = k (Q - Q0)/Q0` (the tension for
+/// `Q` = area, the pressure for `Q` = volume).
+fn quadratic_penalty(modulus: f64, value: f64, reference: f64) -> (f64, f64) {
+    let d = value - reference;
+    (0.5 * modulus * d * d / reference, modulus * d / reference)
 }
 
 /// Global volume penalty `W = (k_v/2)(V - V0)^2/V0`.
@@ -204,16 +209,14 @@ impl MembraneEnergy for VolumeConstraint {
 
     fn energy(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
         let v = volume(&self.quad, ctrl, None)?;
-        let d = v - self.reference_volume;
-        Ok(0.5 * self.modulus * d * d / self.reference_volume)
+        Ok(quadratic_penalty(self.modulus, v, self.reference_volume).0)
     }
 
     fn forces(&self, ctrl: &[Point], forces: &mut [Point]) -> Result<f64, MembraneError> {
         let v = volume(&self.quad, ctrl, Some(forces))?;
-        let d = v - self.reference_volume;
-        let p = self.modulus * d / self.reference_volume;
+        let (w, p) = quadratic_penalty(self.modulus, v, self.reference_volume);
         forces.iter_mut().for_each(|f| *f *= -p);
-        Ok(0.5 * self.modulus * d * d / self.reference_volume)
+        Ok(w)
     }
 }
 

@@ -60,7 +60,7 @@ use crate::linalg::{CholeskyError, GmresError};
 use crate::mesh::Point;
 use crate::quadrature::QuadratureError;
 use crate::surface::{LoopSurface, SurfacePoint};
-use crate::tabulate::{QuadratureParams, Tabulation};
+use crate::tabulate::{QuadPoint, QuadratureParams, Tabulation};
 
 pub use area::{AreaConstraint, SurfaceTension, VolumeConstraint};
 pub use helfrich::Helfrich;
@@ -265,6 +265,34 @@ impl MembraneQuadrature {
             })
             .collect();
         Ok(rows?.into_iter().flatten().collect())
+    }
+
+    /// Load vector `b_i = sum_q N_i(q) g(flat, q)` over all quadrature points, where `g`
+    /// returns the weighted integrand (already multiplied by `w_q |a1 x a2|` or whatever
+    /// measure applies) from the flat point index and the tabulated point.
+    pub fn load_vector(&self, g: impl Fn(usize, &QuadPoint) -> Point + Sync) -> Vec<Point> {
+        let per_element: Vec<Vec<(usize, Point)>> = self
+            .tab
+            .elements
+            .par_iter()
+            .enumerate()
+            .map(|(e, row)| {
+                let mut out = Vec::new();
+                for (k, q) in row.iter().enumerate() {
+                    let v = g(self.offsets[e] + k, q);
+                    let b = &q.basis;
+                    out.extend(b.indices.iter().zip(&b.value).map(|(&i, &n)| (i, v * n)));
+                }
+                out
+            })
+            .collect();
+        let mut load = vec![Point::zeros(); self.n_control];
+        for el in per_element {
+            for (i, v) in el {
+                load[i] += v;
+            }
+        }
+        load
     }
 }
 

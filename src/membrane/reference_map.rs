@@ -27,8 +27,6 @@
 
 use std::sync::Arc;
 
-use rayon::prelude::*;
-
 use super::{MassMatrix, MembraneError, MembraneQuadrature};
 use crate::mesh::Point;
 
@@ -73,36 +71,19 @@ impl ReferenceMap {
         self.quad.check_field("reference map", reference)?;
         self.quad
             .check_field("relative velocity", relative_velocity)?;
-        let tab = self.quad.tabulation();
-        let per_element: Vec<Vec<(usize, Point)>> = tab
-            .elements
-            .par_iter()
-            .enumerate()
-            .map(|(e, row)| {
-                let mut out: Vec<(usize, Point)> = Vec::new();
-                for (k, q) in row.iter().enumerate() {
-                    let (d1, d2, wj) = self.points[self.quad.offset(e) + k];
-                    let b = &q.basis;
-                    let mut w = Point::zeros();
-                    let mut r1 = Point::zeros();
-                    let mut r2 = Point::zeros();
-                    for (m, &j) in b.indices.iter().enumerate() {
-                        w += relative_velocity[j] * b.value[m];
-                        r1 += reference[j] * b.d1[0][m];
-                        r2 += reference[j] * b.d1[1][m];
-                    }
-                    let adv = (r1 * d1.dot(&w) + r2 * d2.dot(&w)) * wj;
-                    out.extend(b.indices.iter().zip(&b.value).map(|(&i, &v)| (i, adv * v)));
-                }
-                out
-            })
-            .collect();
-        let mut rhs = vec![Point::zeros(); self.quad.n_control()];
-        for el in per_element {
-            for (i, v) in el {
-                rhs[i] += v;
+        let rhs = self.quad.load_vector(|flat, q| {
+            let (d1, d2, wj) = self.points[flat];
+            let b = &q.basis;
+            let mut w = Point::zeros();
+            let mut r1 = Point::zeros();
+            let mut r2 = Point::zeros();
+            for (m, &j) in b.indices.iter().enumerate() {
+                w += relative_velocity[j] * b.value[m];
+                r1 += reference[j] * b.d1[0][m];
+                r2 += reference[j] * b.d1[1][m];
             }
-        }
+            (r1 * d1.dot(&w) + r2 * d2.dot(&w)) * wj
+        });
         Ok(self.mass.solve(&rhs))
     }
 }

@@ -21,8 +21,6 @@
 
 use std::sync::Arc;
 
-use rayon::prelude::*;
-
 use super::{MassMatrix, MembraneError, MembraneQuadrature};
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
@@ -67,35 +65,17 @@ impl Sliding {
     /// `T q`: `int_S N_i (I - n n) f dS` for `f = sum_j q_j N_j`.
     pub fn tangential_load(&self, force_density: &[Point]) -> Result<Vec<Point>, MembraneError> {
         self.quad.check_field("force density", force_density)?;
-        let tab = self.quad.tabulation();
-        let per_element: Vec<Vec<(usize, Point)>> = tab
-            .elements
-            .par_iter()
-            .enumerate()
-            .map(|(e, row)| {
-                let mut out: Vec<(usize, Point)> = Vec::new();
-                for (k, q) in row.iter().enumerate() {
-                    let (n, wj) = self.points[self.quad.offset(e) + k];
-                    let b = &q.basis;
-                    let f: Point = b
-                        .indices
-                        .iter()
-                        .zip(&b.value)
-                        .map(|(&j, &v)| force_density[j] * v)
-                        .sum();
-                    let ft = (f - n * n.dot(&f)) * wj;
-                    out.extend(b.indices.iter().zip(&b.value).map(|(&i, &v)| (i, ft * v)));
-                }
-                out
-            })
-            .collect();
-        let mut load = vec![Point::zeros(); self.quad.n_control()];
-        for el in per_element {
-            for (i, v) in el {
-                load[i] += v;
-            }
-        }
-        Ok(load)
+        Ok(self.quad.load_vector(|flat, q| {
+            let (n, wj) = self.points[flat];
+            let b = &q.basis;
+            let f: Point = b
+                .indices
+                .iter()
+                .zip(&b.value)
+                .map(|(&j, &v)| force_density[j] * v)
+                .sum();
+            (f - n * n.dot(&f)) * wj
+        }))
     }
 
     /// The L2 projection of `(I - n n) f` onto the Loop space: `M^-1 T q`.
