@@ -341,11 +341,11 @@ fn coarsen(b: &BasisAt, s: &CsrMatrix, jac: [[f64; 2]; 2]) -> BasisAt {
                 [b.d2[0][k], b.d2[1][k], b.d2[2][k]],
                 jac,
             );
-            for j in 0..2 {
-                out.d1[j][pos] += sv * g[j];
+            for (d, gj) in out.d1.iter_mut().zip(g) {
+                d[pos] += sv * gj;
             }
-            for j in 0..3 {
-                out.d2[j][pos] += sv * h[j];
+            for (d, hj) in out.d2.iter_mut().zip(h) {
+                d[pos] += sv * hj;
             }
         }
     }

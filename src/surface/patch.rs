@@ -179,7 +179,8 @@ fn fine_label(n: usize, p: i32, q: i32) -> usize {
 /// The three regular sub-triangles A (at r_1), B (at r_2) and C (middle), each as the fine
 /// lattice position of its `u = 1` corner and the two lattice directions to its `v = 1` and
 /// `w = 1` corners.
-const SUB_TRIANGLES: [((i32, i32), (i32, i32), (i32, i32)); 3] = [
+type LatticeTriangle = ((i32, i32), (i32, i32), (i32, i32));
+const SUB_TRIANGLES: [LatticeTriangle; 3] = [
     ((1, 0), (1, 0), (0, 1)),
     ((0, 1), (1, 0), (0, 1)),
     ((1, 1), (-1, 0), (0, -1)),
