@@ -7,8 +7,11 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::assembly::{
+    add_element, cloud_flux, cloud_kernels, contract_far, transpose, Cloud, RowMajor, Tables,
+};
 use super::flow::BackgroundFlow;
-use super::kernels::{full, kernels_sym};
+use super::kernels::full;
 use super::rules::{PlanGeometry, StokesQuadParams, StokesRules};
 use crate::linalg::{gmres, CsrMatrix, DenseLu, DenseMatrix, GmresError, GmresParams};
 use crate::mesh::Point;
@@ -66,6 +69,7 @@ pub enum StokesError {
 pub struct StokesSolver {
     surface: LoopSurface,
     rules: StokesRules,
+    tables: Tables,
     params: StokesParams,
 }
 
@@ -84,7 +88,7 @@ enum System {
     /// lambda = 1: `A = L` (sparse), solved by GMRES.
     Limit,
     Lu(DenseLu),
-    Dense(DenseMatrix),
+    Dense(RowMajor),
 }
 
 /// The operators of one geometry and viscosity ratio.
@@ -94,7 +98,7 @@ pub struct StokesOperator<'a> {
     /// Collocation points (limit points of the control vertices).
     pub collocation: Vec<Point>,
     /// Single layer `(1/8 pi) int G N_i dS` at the collocation points, `3n x 3n`.
-    single: DenseMatrix,
+    single: RowMajor,
     system: System,
 }
 
@@ -105,12 +109,23 @@ struct Prepared {
     collocation: Vec<Point>,
     geo: Vec<[PlanGeometry; 5]>,
     spheres: Vec<(Point, f64)>,
+    /// The far points of all elements, in element order.
+    cloud: Cloud,
+}
+
+/// Per-thread scratch of [`StokesSolver::point_row`].
+#[derive(Default)]
+struct Scratch {
+    kern: Vec<f64>,
+    row: Vec<f64>,
+    tmp: Vec<f64>,
+    special: Vec<(usize, usize)>,
 }
 
 impl Prepared {
     fn new(solver: &StokesSolver, ctrl: &[Point]) -> Self {
         let collocation = solver.surface.limit().positions(ctrl);
-        let geo = solver
+        let geo: Vec<[PlanGeometry; 5]> = solver
             .rules
             .elements
             .par_iter()
@@ -137,10 +152,17 @@ impl Prepared {
                 (c, d)
             })
             .collect();
+        let mut cloud = Cloud::default();
+        for g in geo.iter() {
+            for (x, ds) in g[0].x.iter().zip(&g[0].ds) {
+                cloud.push(x, ds);
+            }
+        }
         Self {
             collocation,
             geo,
             spheres,
+            cloud,
         }
     }
 
@@ -162,51 +184,8 @@ impl Prepared {
     }
 }
 
-/// Accumulates the single- and double-layer contributions of one element's quadrature
-/// points (geometry `g`, basis values `value(q, i)` of its local control points) seen from
-/// collocation point `y`, per local control point in symmetric form, and the stresslet
-/// flux for the singularity subtraction.
-fn accumulate(
-    g: &PlanGeometry,
-    value: impl Fn(usize, usize) -> f64,
-    y: &Point,
-    with_double: bool,
-    local_s: &mut [[f64; 6]],
-    local_d: &mut [[f64; 6]],
-    ksum6: &mut [f64; 6],
-) {
-    for q in 0..g.x.len() {
-        let (g6, k6) = kernels_sym(&(g.x[q] - y), &g.ds[q]);
-        if with_double {
-            for j in 0..6 {
-                ksum6[j] += k6[j];
-            }
-        }
-        for (i, (ls, ld)) in local_s.iter_mut().zip(local_d.iter_mut()).enumerate() {
-            let ni = value(q, i);
-            for j in 0..6 {
-                ls[j] += ni * g6[j];
-            }
-            if with_double {
-                for j in 0..6 {
-                    ld[j] += ni * k6[j];
-                }
-            }
-        }
-    }
-}
-
-/// Adds `scale * M` (symmetric, 6 components) to the 3x3 block of column point `i` in a
-/// block row of 3 rows of length `width`.
-#[inline]
-fn scatter_symmetric(rows: &mut [f64], width: usize, i: usize, m: &[f64; 6], scale: f64) {
-    let full = [[m[0], m[1], m[2]], [m[1], m[3], m[4]], [m[2], m[4], m[5]]];
-    for (a, row) in full.iter().enumerate() {
-        for (b, v) in row.iter().enumerate() {
-            rows[a * width + dof(i, b)] += scale * v;
-        }
-    }
-}
+/// Position of component `(a, b)` in a symmetric 3x3 matrix `(xx, xy, xz, yy, yz, zz)`.
+const SYM: [[usize; 3]; 3] = [[0, 1, 2], [1, 3, 4], [2, 4, 5]];
 
 /// Flat index of component `a` of control point `i`.
 #[inline]
@@ -218,9 +197,11 @@ impl StokesSolver {
     /// Tabulates the quadrature plans of `surface`.
     pub fn new(surface: &LoopSurface, params: StokesParams) -> Result<Self, StokesError> {
         let rules = StokesRules::new(surface, params.quadrature)?;
+        let tables = Tables::new(&rules, surface.n_control_points());
         Ok(Self {
             surface: surface.clone(),
             rules,
+            tables,
             params,
         })
     }
@@ -254,50 +235,71 @@ impl StokesSolver {
         let prep = Prepared::new(self, ctrl);
         let with_double = lambda != 1.0;
         let width = 3 * n;
-        let rows: Vec<(Vec<f64>, Vec<f64>)> = (0..n)
-            .into_par_iter()
-            .map(|k| {
-                let (mut s_row, mut d_row, ksum6) =
-                    self.raw_row(&prep, ctrl, prep.collocation[k], Some(k), with_double);
-                let ksum = full(&ksum6);
-                let scale = 1.0 / (8.0 * PI);
-                s_row.iter_mut().for_each(|v| *v *= scale);
-                if with_double {
-                    // Subtraction: - u(x0) . sum K, with u(x0) = sum_j L_kj U_j; then
-                    // A = L - (1 - lambda)/(8 pi) D.
-                    let c = -(1.0 - lambda) * scale;
-                    for (j, l) in self.limit().row(k) {
+        let scale = 1.0 / (8.0 * PI);
+        let mut s_data = vec![0.0; width * width];
+        let mut a_data = if with_double {
+            vec![0.0; width * width]
+        } else {
+            Vec::new()
+        };
+        let s_rows = s_data.par_chunks_mut(3 * width);
+        if with_double {
+            // A = L - (1 - lambda)/(8 pi) (D - (sum K) L), the subtraction being
+            // - u(x0) . sum K with u(x0) = sum_j L_kj U_j.
+            let c = -(1.0 - lambda) * scale;
+            s_rows
+                .zip(a_data.par_chunks_mut(3 * width))
+                .enumerate()
+                .for_each_init(Scratch::default, |scratch, (k, (s_row, a_row))| {
+                    let ksum =
+                        self.point_row::<12>(&prep, ctrl, prep.collocation[k], Some(k), scratch);
+                    for (j, r) in scratch.row.chunks_exact(12).enumerate() {
                         for a in 0..3 {
                             for b in 0..3 {
-                                d_row[a * width + dof(j, b)] -= l * ksum[(a, b)];
+                                s_row[a * width + dof(j, b)] = scale * r[SYM[a][b]];
+                                a_row[a * width + dof(j, b)] = c * r[6 + SYM[a][b]];
                             }
                         }
                     }
-                    d_row.iter_mut().for_each(|v| *v *= c);
                     for (j, l) in self.limit().row(k) {
                         for a in 0..3 {
-                            d_row[a * width + dof(j, a)] += l;
+                            for b in 0..3 {
+                                a_row[a * width + dof(j, b)] -= c * l * ksum[SYM[a][b]];
+                            }
+                            a_row[a * width + dof(j, a)] += l;
                         }
                     }
-                }
-                (s_row, d_row)
-            })
-            .collect();
-        let mut s_data = Vec::with_capacity(width * width);
-        let mut a_data = Vec::with_capacity(if with_double { width * width } else { 0 });
-        for (s, d) in rows {
-            s_data.extend(s);
-            a_data.extend(d);
+                });
+        } else {
+            s_rows
+                .enumerate()
+                .for_each_init(Scratch::default, |scratch, (k, s_row)| {
+                    self.point_row::<6>(&prep, ctrl, prep.collocation[k], Some(k), scratch);
+                    for (j, r) in scratch.row.chunks_exact(6).enumerate() {
+                        for a in 0..3 {
+                            for b in 0..3 {
+                                s_row[a * width + dof(j, b)] = scale * r[SYM[a][b]];
+                            }
+                        }
+                    }
+                });
         }
-        let single = DenseMatrix::from_row_major(width, width, &s_data);
-        drop(s_data);
+        let single = RowMajor {
+            n: width,
+            data: s_data,
+        };
         let system = if !with_double {
             System::Limit
         } else {
-            let a = DenseMatrix::from_row_major(width, width, &a_data);
             match self.params.solve {
-                SolveMethod::Lu => System::Lu(a.lu()),
-                SolveMethod::Gmres { .. } => System::Dense(a),
+                SolveMethod::Lu => {
+                    let lu = DenseMatrix::from_row_major(width, width, &a_data).lu();
+                    System::Lu(lu)
+                }
+                SolveMethod::Gmres { .. } => System::Dense(RowMajor {
+                    n: width,
+                    data: a_data,
+                }),
             }
         };
         Ok(StokesOperator {
@@ -312,75 +314,101 @@ impl StokesSolver {
 
 impl StokesSolver {
     /// Unscaled integrals seen from point `y` (the limit point of control vertex `vertex`,
-    /// if given, which makes its elements singular): the block row (3 x 3n) of
-    /// `int G N_i dS`, of `int T.n N_i dS` (if `with_double`), and `int T.n dS`
-    /// (symmetric), each element with its plan (far, near, adaptive or singular).
-    fn raw_row(
+    /// if given, which makes its elements singular), each element with its plan (far, near,
+    /// adaptive or singular): `scratch.row[W * i..W * (i + 1)]` receives the symmetric
+    /// components of `int G N_i dS` and (if `W = 12`) of `int T.n N_i dS` for every control
+    /// point `i`; returns `int T.n dS` (symmetric; zero if `W = 6`).
+    fn point_row<const W: usize>(
         &self,
         prep: &Prepared,
         ctrl: &[Point],
         y: Point,
         vertex: Option<usize>,
-        with_double: bool,
-    ) -> (Vec<f64>, Vec<f64>, [f64; 6]) {
+        scratch: &mut Scratch,
+    ) -> [f64; 6] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the features were detected at run time.
+                return unsafe { self.point_row_avx2::<W>(prep, ctrl, y, vertex, scratch) };
+            }
+        }
+        self.point_row_impl::<W>(prep, ctrl, y, vertex, scratch)
+    }
+
+    /// [`Self::point_row_impl`] compiled for AVX2 (the default target has only SSE2).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn point_row_avx2<const W: usize>(
+        &self,
+        prep: &Prepared,
+        ctrl: &[Point],
+        y: Point,
+        vertex: Option<usize>,
+        scratch: &mut Scratch,
+    ) -> [f64; 6] {
+        self.point_row_impl::<W>(prep, ctrl, y, vertex, scratch)
+    }
+
+    #[inline(always)]
+    fn point_row_impl<const W: usize>(
+        &self,
+        prep: &Prepared,
+        ctrl: &[Point],
+        y: Point,
+        vertex: Option<usize>,
+        scratch: &mut Scratch,
+    ) -> [f64; 6] {
         let quad = &self.params.quadrature;
-        let width = 3 * prep.collocation.len();
-        let mut s_row = vec![0.0; 3 * width];
-        let mut d_row = if with_double {
-            vec![0.0; 3 * width]
-        } else {
-            Vec::new()
-        };
-        let mut ksum6 = [0.0; 6];
-        let mut local_s: Vec<[f64; 6]> = Vec::new();
-        let mut local_d: Vec<[f64; 6]> = Vec::new();
+        let tables = &self.tables;
+        let n = prep.collocation.len();
+        let Scratch {
+            kern,
+            row,
+            tmp,
+            special,
+        } = scratch;
+        kern.resize(prep.cloud.len() * W, 0.0);
+        cloud_kernels::<W>(&prep.cloud, &y, kern);
+        special.clear();
         for (e, tri) in self.surface.mesh().triangles().iter().enumerate() {
-            let plans = &self.rules.elements[e];
             let slot = prep.slot(&y, vertex, e, tri, quad.near_factor);
-            let m = plans.indices.len();
-            local_s.clear();
-            local_s.resize(m, [0.0; 6]);
-            local_d.clear();
-            local_d.resize(m, [0.0; 6]);
+            if slot != 0 {
+                kern[tables.far_start[e] * W..tables.far_start[e + 1] * W].fill(0.0);
+                special.push((e, slot));
+            }
+        }
+        let mut ksum = [0.0; 6];
+        if W == 12 {
+            cloud_flux(kern, &mut ksum);
+        }
+        row.resize(n * W, 0.0);
+        contract_far::<W>(tables, kern, row);
+        for &(e, slot) in special.iter() {
+            let plans = &self.rules.elements[e];
             let (centre, diam) = prep.spheres[e];
             if slot == 1 && (y - centre).norm() < quad.adaptive_factor * diam {
                 let (g, values) = self.adaptive_plan(e, &y, ctrl, diam, &plans.indices);
-                let value = |q: usize, i: usize| values[q * m + i];
-                accumulate(
-                    &g,
-                    value,
-                    &y,
-                    with_double,
-                    &mut local_s,
-                    &mut local_d,
-                    &mut ksum6,
-                );
+                let m = plans.indices.len();
+                let vt = transpose(|q, i| values[q * m + i], g.x.len(), m);
+                add_element::<W>(&g, &vt, &plans.indices, &y, row, &mut ksum, tmp);
             } else {
-                let plan = match slot {
-                    0 => &plans.far,
-                    1 => &plans.near,
-                    s => &plans.singular[s - 2],
+                let vt = match slot {
+                    1 => &tables.near_vt[e],
+                    s => &tables.singular_vt[e][s - 2],
                 };
-                let value = |q: usize, i: usize| plan.value(q, i, m);
-                let g = &prep.geo[e][slot];
-                accumulate(
-                    g,
-                    value,
+                add_element::<W>(
+                    &prep.geo[e][slot],
+                    vt,
+                    &plans.indices,
                     &y,
-                    with_double,
-                    &mut local_s,
-                    &mut local_d,
-                    &mut ksum6,
+                    row,
+                    &mut ksum,
+                    tmp,
                 );
-            }
-            for (i, &gi) in plans.indices.iter().enumerate() {
-                scatter_symmetric(&mut s_row, width, gi, &local_s[i], 1.0);
-                if with_double {
-                    scatter_symmetric(&mut d_row, width, gi, &local_d[i], 1.0);
-                }
             }
         }
-        (s_row, d_row, ksum6)
+        ksum
     }
 
     /// Quadrature points of element `e` for a collocation point `y` very close to it (not a
@@ -452,12 +480,8 @@ impl StokesSolver {
         let prep = Prepared::new(self, ctrl);
         (0..prep.collocation.len())
             .into_par_iter()
-            .map(|k| {
-                full(
-                    &self
-                        .raw_row(&prep, ctrl, prep.collocation[k], Some(k), true)
-                        .2,
-                )
+            .map_init(Scratch::default, |scratch, k| {
+                full(&self.point_row::<12>(&prep, ctrl, prep.collocation[k], Some(k), scratch))
             })
             .collect()
     }
@@ -468,7 +492,9 @@ impl StokesSolver {
         let prep = Prepared::new(self, ctrl);
         points
             .par_iter()
-            .map(|&y| full(&self.raw_row(&prep, ctrl, y, None, true).2))
+            .map_init(Scratch::default, |scratch, &y| {
+                full(&self.point_row::<12>(&prep, ctrl, y, None, scratch))
+            })
             .collect()
     }
 }

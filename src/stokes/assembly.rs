@@ -1,0 +1,285 @@
+//! Inner loops of the assembly, laid out for vectorisation.
+//!
+//! One collocation point's block row is accumulated in a compact form: for every control
+//! point `i`, `W` numbers, the 6 symmetric components of `int G N_i dS` followed (when
+//! `W = 12`) by the 6 of `int T.n N_i dS`. The far field of the whole surface is one point
+//! cloud (every element's regular-rule points, structure of arrays): its kernels are
+//! evaluated in one pass, the points of elements that need another plan are zeroed, and
+//! the row is contracted per control point with a geometry-independent table of the
+//! basis values `(q, N_i(x_q))` of its support. The remaining elements (near, adaptive,
+//! singular) are handled one by one with their plans' basis values stored per local
+//! control point (contiguous over the quadrature points).
+
+use crate::mesh::Point;
+
+use super::rules::{PlanGeometry, StokesRules};
+
+/// Geometry-independent tables of the assembly.
+#[derive(Clone, Debug)]
+pub(crate) struct Tables {
+    /// The far points of element `e` are `far_start[e]..far_start[e + 1]` of the cloud.
+    pub far_start: Vec<usize>,
+    /// By control point `i`: cloud points `far_q[far_ptr[i]..far_ptr[i + 1]]` and the
+    /// values `far_n` of `N_i` there (increasing `q`).
+    pub far_ptr: Vec<usize>,
+    pub far_q: Vec<u32>,
+    pub far_n: Vec<f64>,
+    /// `near_vt[e][i * nq + q]`: `N_i` of local control point `i` at near point `q`.
+    pub near_vt: Vec<Vec<f64>>,
+    /// `singular_vt[e][c]`: the same for the singular plan at corner `c`.
+    pub singular_vt: Vec<[Vec<f64>; 3]>,
+}
+
+/// `values[q * m + i]` transposed to `[i * nq + q]`.
+pub(crate) fn transpose(values: impl Fn(usize, usize) -> f64, nq: usize, m: usize) -> Vec<f64> {
+    let mut vt = vec![0.0; nq * m];
+    for i in 0..m {
+        for q in 0..nq {
+            vt[i * nq + q] = values(q, i);
+        }
+    }
+    vt
+}
+
+impl Tables {
+    pub fn new(rules: &StokesRules, n_control: usize) -> Self {
+        let mut far_start = Vec::with_capacity(rules.elements.len() + 1);
+        far_start.push(0);
+        let mut lists: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n_control];
+        for p in &rules.elements {
+            let start = *far_start.last().unwrap();
+            let m = p.indices.len();
+            for q in 0..p.far.len() {
+                for (i, &gi) in p.indices.iter().enumerate() {
+                    let v = p.far.value(q, i, m);
+                    if v != 0.0 {
+                        lists[gi].push(((start + q) as u32, v));
+                    }
+                }
+            }
+            far_start.push(start + p.far.len());
+        }
+        let mut far_ptr = vec![0];
+        let (mut far_q, mut far_n) = (Vec::new(), Vec::new());
+        for l in lists {
+            for (q, v) in l {
+                far_q.push(q);
+                far_n.push(v);
+            }
+            far_ptr.push(far_q.len());
+        }
+        let near_vt = rules
+            .elements
+            .iter()
+            .map(|p| {
+                let m = p.indices.len();
+                transpose(|q, i| p.near.value(q, i, m), p.near.len(), m)
+            })
+            .collect();
+        let singular_vt = rules
+            .elements
+            .iter()
+            .map(|p| {
+                let m = p.indices.len();
+                [0, 1, 2].map(|c| {
+                    let s = &p.singular[c];
+                    transpose(|q, i| s.value(q, i, m), s.len(), m)
+                })
+            })
+            .collect();
+        Self {
+            far_start,
+            far_ptr,
+            far_q,
+            far_n,
+            near_vt,
+            singular_vt,
+        }
+    }
+}
+
+/// The far point cloud of one geometry: positions, vector area elements and their norms.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Cloud {
+    pub x: [Vec<f64>; 3],
+    pub ds: [Vec<f64>; 3],
+    pub w: Vec<f64>,
+}
+
+impl Cloud {
+    pub fn push(&mut self, x: &Point, ds: &Point) {
+        for a in 0..3 {
+            self.x[a].push(x[a]);
+            self.ds[a].push(ds[a]);
+        }
+        self.w.push(ds.norm());
+    }
+
+    pub fn len(&self) -> usize {
+        self.w.len()
+    }
+}
+
+/// The `W` kernel values (Stokeslet times `|dS|`, then stresslet contracted with `dS` if
+/// `W = 12`) for `r = x - y`, as in [`super::kernels::kernels_sym`].
+#[inline(always)]
+fn kernel<const W: usize>(r: [f64; 3], ds: [f64; 3], w: f64, out: &mut [f64]) {
+    let d2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+    let inv = 1.0 / d2.sqrt();
+    let inv3 = inv / d2;
+    let rr = [
+        r[0] * r[0],
+        r[0] * r[1],
+        r[0] * r[2],
+        r[1] * r[1],
+        r[1] * r[2],
+        r[2] * r[2],
+    ];
+    let wi3 = w * inv3;
+    let wi = w * inv;
+    out[0] = wi3 * rr[0] + wi;
+    out[1] = wi3 * rr[1];
+    out[2] = wi3 * rr[2];
+    out[3] = wi3 * rr[3] + wi;
+    out[4] = wi3 * rr[4];
+    out[5] = wi3 * rr[5] + wi;
+    if W == 12 {
+        let c = -6.0 * (r[0] * ds[0] + r[1] * ds[1] + r[2] * ds[2]) * inv3 * inv * inv;
+        for j in 0..6 {
+            out[6 + j] = c * rr[j];
+        }
+    }
+}
+
+/// Kernels of the whole cloud seen from `y` into `out[q * W..(q + 1) * W]`.
+#[inline(always)]
+pub(crate) fn cloud_kernels<const W: usize>(cloud: &Cloud, y: &Point, out: &mut [f64]) {
+    let n = cloud.len();
+    let out = &mut out[..n * W];
+    let (px, py, pz) = (&cloud.x[0][..n], &cloud.x[1][..n], &cloud.x[2][..n]);
+    let (dx, dy, dz) = (&cloud.ds[0][..n], &cloud.ds[1][..n], &cloud.ds[2][..n]);
+    let w = &cloud.w[..n];
+    for (q, o) in out.chunks_exact_mut(W).enumerate() {
+        kernel::<W>(
+            [px[q] - y.x, py[q] - y.y, pz[q] - y.z],
+            [dx[q], dy[q], dz[q]],
+            w[q],
+            o,
+        );
+    }
+}
+
+/// `row[i] = sum_q N_i(x_q) K(x_q)` over the far table (overwrites `row`).
+#[inline(always)]
+pub(crate) fn contract_far<const W: usize>(tables: &Tables, kern: &[f64], row: &mut [f64]) {
+    for (i, r) in row.chunks_exact_mut(W).enumerate() {
+        let (a, b) = (tables.far_ptr[i], tables.far_ptr[i + 1]);
+        let mut acc = [0.0; W];
+        for (&q, &v) in tables.far_q[a..b].iter().zip(&tables.far_n[a..b]) {
+            let k: &[f64; W] = kern[q as usize * W..(q as usize + 1) * W]
+                .try_into()
+                .unwrap();
+            for j in 0..W {
+                acc[j] += v * k[j];
+            }
+        }
+        r.copy_from_slice(&acc);
+    }
+}
+
+/// Adds the contribution of one element's plan (geometry `g`, transposed basis values `vt`
+/// of its local control points `indices`) seen from `y` to `row`, and its stresslet flux to
+/// `ksum` (if `W = 12`). `tmp` is scratch.
+#[inline(always)]
+pub(crate) fn add_element<const W: usize>(
+    g: &PlanGeometry,
+    vt: &[f64],
+    indices: &[usize],
+    y: &Point,
+    row: &mut [f64],
+    ksum: &mut [f64; 6],
+    tmp: &mut Vec<f64>,
+) {
+    let nq = g.x.len();
+    tmp.clear();
+    tmp.resize(nq * W, 0.0);
+    for (q, o) in tmp.chunks_exact_mut(W).enumerate() {
+        let (x, ds) = (&g.x[q], &g.ds[q]);
+        kernel::<W>(
+            [x.x - y.x, x.y - y.y, x.z - y.z],
+            [ds.x, ds.y, ds.z],
+            ds.norm(),
+            o,
+        );
+        if W == 12 {
+            for j in 0..6 {
+                ksum[j] += o[6 + j];
+            }
+        }
+    }
+    for (i, &gi) in indices.iter().enumerate() {
+        let v = &vt[i * nq..(i + 1) * nq];
+        let mut acc = [0.0; W];
+        for (q, k) in tmp.chunks_exact(W).enumerate() {
+            for j in 0..W {
+                acc[j] += v[q] * k[j];
+            }
+        }
+        for (r, a) in row[gi * W..(gi + 1) * W].iter_mut().zip(&acc) {
+            *r += a;
+        }
+    }
+}
+
+/// Sums the stresslet part of the (zeroed where not far) cloud kernels.
+#[inline(always)]
+pub(crate) fn cloud_flux(kern: &[f64], ksum: &mut [f64; 6]) {
+    for k in kern.chunks_exact(12) {
+        for j in 0..6 {
+            ksum[j] += k[6 + j];
+        }
+    }
+}
+
+/// A row-major dense matrix with a parallel product (the single layer, and the double-layer
+/// system for GMRES, are only ever multiplied).
+#[derive(Clone, Debug)]
+pub(crate) struct RowMajor {
+    pub n: usize,
+    pub data: Vec<f64>,
+}
+
+impl RowMajor {
+    pub fn mul_vec(&self, x: &[f64]) -> Vec<f64> {
+        use rayon::prelude::*;
+        assert_eq!(
+            x.len(),
+            self.n,
+            "vector of {} for order {}",
+            x.len(),
+            self.n
+        );
+        self.data
+            .par_chunks(self.n)
+            .with_min_len(32)
+            .map(|r| dot(r, x))
+            .collect()
+    }
+}
+
+/// Dot product with 8 partial sums (vectorisable).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for j in 0..8 {
+            s[j] += x[j] * y[j];
+        }
+    }
+    let mut t = ((s[0] + s[4]) + (s[1] + s[5])) + ((s[2] + s[6]) + (s[3] + s[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
+}
