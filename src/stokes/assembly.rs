@@ -24,10 +24,6 @@ pub(crate) struct Tables {
     pub far_ptr: Vec<usize>,
     pub far_q: Vec<u32>,
     pub far_n: Vec<f64>,
-    /// `near_vt[e][i * nq + q]`: `N_i` of local control point `i` at near point `q`.
-    pub near_vt: Vec<Vec<f64>>,
-    /// `singular_vt[e][c]`: the same for the singular plan at corner `c`.
-    pub singular_vt: Vec<[Vec<f64>; 3]>,
 }
 
 /// `values[q * m + i]` transposed to `[i * nq + q]`.
@@ -68,32 +64,11 @@ impl Tables {
             }
             far_ptr.push(far_q.len());
         }
-        let near_vt = rules
-            .elements
-            .iter()
-            .map(|p| {
-                let m = p.indices.len();
-                transpose(|q, i| p.near.value(q, i, m), p.near.len(), m)
-            })
-            .collect();
-        let singular_vt = rules
-            .elements
-            .iter()
-            .map(|p| {
-                let m = p.indices.len();
-                [0, 1, 2].map(|c| {
-                    let s = &p.singular[c];
-                    transpose(|q, i| s.value(q, i, m), s.len(), m)
-                })
-            })
-            .collect();
         Self {
             far_start,
             far_ptr,
             far_q,
             far_n,
-            near_vt,
-            singular_vt,
         }
     }
 }

@@ -393,9 +393,10 @@ impl StokesSolver {
                 let vt = transpose(|q, i| values[q * m + i], g.x.len(), m);
                 add_element::<W>(&g, &vt, &plans.indices, &y, row, &mut ksum, tmp);
             } else {
+                let m = plans.indices.len();
                 let vt = match slot {
-                    1 => &tables.near_vt[e],
-                    s => &tables.singular_vt[e][s - 2],
+                    1 => plans.near.values(m),
+                    s => plans.singular[s - 2].values(m),
                 };
                 add_element::<W>(
                     &prep.geo[e][slot],

@@ -9,6 +9,8 @@
 //!   patch), a rule on the three outer parts of each level and a Duffy rule (exact for
 //!   `polynomial / r` at its vertex) on the remaining corner triangle.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -65,9 +67,11 @@ impl Default for StokesQuadParams {
 pub struct Plan {
     /// Reference-triangle weights (the plan's weights sum to 1/2).
     pub weights: Vec<f64>,
-    /// `basis[q * 3 * m + 3 * i + d]`: `N_i` (d = 0), `dN_i/dxi` (1), `dN_i/deta` (2) of the
-    /// element's `m` control points at point `q`.
-    pub basis: Vec<f64>,
+    /// `basis[(d * m + i) * nq + q]`: `N_i` (d = 0), `dN_i/dxi` (1), `dN_i/deta` (2) of the
+    /// element's `m` control points at point `q` of `nq` (contiguous over the points, so
+    /// that the geometry and the assembly vectorise over them). Shared between the elements
+    /// whose tables are identical (the regular ones), which keeps them in cache.
+    pub basis: Arc<Vec<f64>>,
 }
 
 /// All plans of one element.
@@ -174,20 +178,20 @@ fn tabulate(surface: &LoopSurface, element: usize, sets: [&[([f64; 2], f64)]; 5]
         .iter()
         .zip(&bases)
         .map(|(set, bs)| {
-            let mut plan = Plan {
-                weights: set.iter().map(|&(_, w)| w).collect(),
-                basis: vec![0.0; set.len() * 3 * m],
-            };
+            let mut basis = vec![0.0; set.len() * 3 * m];
+            let nq = set.len();
             for (q, b) in bs.iter().enumerate() {
                 for (k, &i) in b.indices.iter().enumerate() {
                     let slot = indices.iter().position(|&x| x == i).unwrap();
-                    let base = q * 3 * m + 3 * slot;
-                    plan.basis[base] = b.value[k];
-                    plan.basis[base + 1] = b.d1[0][k];
-                    plan.basis[base + 2] = b.d1[1][k];
+                    basis[slot * nq + q] = b.value[k];
+                    basis[(m + slot) * nq + q] = b.d1[0][k];
+                    basis[(2 * m + slot) * nq + q] = b.d1[1][k];
                 }
             }
-            plan
+            Plan {
+                weights: set.iter().map(|&(_, w)| w).collect(),
+                basis: Arc::new(basis),
+            }
         })
         .collect();
     let s2 = plans.pop().unwrap();
@@ -214,7 +218,7 @@ impl StokesRules {
     /// Tabulates all plans (in parallel over elements).
     pub fn new(surface: &LoopSurface, params: StokesQuadParams) -> Result<Self, QuadratureError> {
         let pts = PlanPoints::new(&params)?;
-        let elements = (0..surface.n_elements())
+        let mut elements: Vec<ElementPlans> = (0..surface.n_elements())
             .into_par_iter()
             .map(|e| {
                 tabulate(
@@ -230,6 +234,25 @@ impl StokesRules {
                 )
             })
             .collect();
+        // Share identical tables (bit for bit): at most a few distinct ones per plan besides
+        // those of the elements near irregular vertices.
+        let mut unique: [Vec<Arc<Vec<f64>>>; 5] = Default::default();
+        for el in elements.iter_mut() {
+            let [s0, s1, s2] = &mut el.singular;
+            let plans = [&mut el.far, &mut el.near, s0, s1, s2];
+            for (plan, seen) in plans.into_iter().zip(unique.iter_mut()) {
+                let same = |u: &Arc<Vec<f64>>| {
+                    u.len() == plan.basis.len()
+                        && u.iter()
+                            .zip(plan.basis.iter())
+                            .all(|(a, b)| a.to_bits() == b.to_bits())
+                };
+                match seen.iter().find(|u| same(u)) {
+                    Some(u) => plan.basis = u.clone(),
+                    None => seen.push(plan.basis.clone()),
+                }
+            }
+        }
         Ok(Self { params, elements })
     }
 }
@@ -254,25 +277,61 @@ impl Plan {
 
     /// `N_i` of local control point `i` at point `q` (`m` local control points).
     #[inline]
-    pub fn value(&self, q: usize, i: usize, m: usize) -> f64 {
-        self.basis[q * 3 * m + 3 * i]
+    pub fn value(&self, q: usize, i: usize, _m: usize) -> f64 {
+        self.basis[i * self.len() + q]
+    }
+
+    /// `values(m)[i * len + q]`: `N_i` of local control point `i` at point `q`.
+    #[inline]
+    pub fn values(&self, m: usize) -> &[f64] {
+        &self.basis[..m * self.len()]
     }
 
     /// Positions and vector area elements for control points `ctrl` (global indexing).
     pub fn geometry(&self, indices: &[usize], ctrl: &[Point]) -> PlanGeometry {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                // SAFETY: the features were detected at run time.
+                return unsafe { self.geometry_avx2(indices, ctrl) };
+            }
+        }
+        self.geometry_impl(indices, ctrl)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn geometry_avx2(&self, indices: &[usize], ctrl: &[Point]) -> PlanGeometry {
+        self.geometry_impl(indices, ctrl)
+    }
+
+    #[inline(always)]
+    fn geometry_impl(&self, indices: &[usize], ctrl: &[Point]) -> PlanGeometry {
         let m = indices.len();
+        let nq = self.len();
+        // x, a1 = dx/dxi, a2 = dx/deta, component by component, over the points.
+        let mut acc = vec![0.0; 9 * nq];
+        for d in 0..3 {
+            for (i, &gi) in indices.iter().enumerate() {
+                let b = &self.basis[(d * m + i) * nq..(d * m + i + 1) * nq];
+                for a in 0..3 {
+                    let c = ctrl[gi][a];
+                    let o = &mut acc[(3 * d + a) * nq..(3 * d + a + 1) * nq];
+                    for (o, b) in o.iter_mut().zip(b) {
+                        *o += b * c;
+                    }
+                }
+            }
+        }
+        let col = |k: usize, q: usize| acc[k * nq + q];
         let mut g = PlanGeometry {
-            x: Vec::with_capacity(self.len()),
-            ds: Vec::with_capacity(self.len()),
+            x: Vec::with_capacity(nq),
+            ds: Vec::with_capacity(nq),
         };
         for (q, &w) in self.weights.iter().enumerate() {
-            let (mut x, mut a1, mut a2) = (Point::zeros(), Point::zeros(), Point::zeros());
-            for (i, &gi) in indices.iter().enumerate() {
-                let b = &self.basis[q * 3 * m + 3 * i..q * 3 * m + 3 * i + 3];
-                x += b[0] * ctrl[gi];
-                a1 += b[1] * ctrl[gi];
-                a2 += b[2] * ctrl[gi];
-            }
+            let x = Point::new(col(0, q), col(1, q), col(2, q));
+            let a1 = Point::new(col(3, q), col(4, q), col(5, q));
+            let a2 = Point::new(col(6, q), col(7, q), col(8, q));
             g.x.push(x);
             g.ds.push(a1.cross(&a2) * w);
         }
