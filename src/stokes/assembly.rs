@@ -144,9 +144,20 @@ pub(crate) fn cloud_kernels<const W: usize>(cloud: &Cloud, y: &Point, out: &mut 
     }
 }
 
+/// `a * b + c`, fused if `F` (only where the target has FMA: the fallback would be a
+/// library call).
+#[inline(always)]
+fn fmadd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
 /// `row[i] = sum_q N_i(x_q) K(x_q)` over the far table (overwrites `row`).
 #[inline(always)]
-pub(crate) fn contract_far<const W: usize>(tables: &Tables, kern: &[f64], row: &mut [f64]) {
+pub(crate) fn contract_far<const W: usize, const F: bool>(tables: &Tables, kern: &[f64], row: &mut [f64]) {
     for (i, r) in row.chunks_exact_mut(W).enumerate() {
         let (a, b) = (tables.far_ptr[i], tables.far_ptr[i + 1]);
         let mut acc = [0.0; W];
@@ -155,7 +166,7 @@ pub(crate) fn contract_far<const W: usize>(tables: &Tables, kern: &[f64], row: &
                 .try_into()
                 .unwrap();
             for j in 0..W {
-                acc[j] += v * k[j];
+                acc[j] = fmadd::<F>(v, k[j], acc[j]);
             }
         }
         r.copy_from_slice(&acc);
@@ -166,7 +177,7 @@ pub(crate) fn contract_far<const W: usize>(tables: &Tables, kern: &[f64], row: &
 /// of its local control points `indices`) seen from `y` to `row`, and its stresslet flux to
 /// `ksum` (if `W = 12`). `tmp` is scratch.
 #[inline(always)]
-pub(crate) fn add_element<const W: usize>(
+pub(crate) fn add_element<const W: usize, const F: bool>(
     g: &PlanGeometry,
     vt: &[f64],
     indices: &[usize],
@@ -197,7 +208,7 @@ pub(crate) fn add_element<const W: usize>(
         let mut acc = [0.0; W];
         for (q, k) in tmp.chunks_exact(W).enumerate() {
             for j in 0..W {
-                acc[j] += v[q] * k[j];
+                acc[j] = fmadd::<F>(v[q], k[j], acc[j]);
             }
         }
         for (r, a) in row[gi * W..(gi + 1) * W].iter_mut().zip(&acc) {

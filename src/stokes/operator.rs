@@ -333,7 +333,7 @@ impl StokesSolver {
                 return unsafe { self.point_row_avx2::<W>(prep, ctrl, y, vertex, scratch) };
             }
         }
-        self.point_row_impl::<W>(prep, ctrl, y, vertex, scratch)
+        self.point_row_impl::<W, false>(prep, ctrl, y, vertex, scratch)
     }
 
     /// [`Self::point_row_impl`] compiled for AVX2 (the default target has only SSE2).
@@ -347,11 +347,12 @@ impl StokesSolver {
         vertex: Option<usize>,
         scratch: &mut Scratch,
     ) -> [f64; 6] {
-        self.point_row_impl::<W>(prep, ctrl, y, vertex, scratch)
+        self.point_row_impl::<W, true>(prep, ctrl, y, vertex, scratch)
     }
 
+    /// The body of [`Self::point_row`]; `F`: fused multiply-adds in the contractions.
     #[inline(always)]
-    fn point_row_impl<const W: usize>(
+    fn point_row_impl<const W: usize, const F: bool>(
         &self,
         prep: &Prepared,
         ctrl: &[Point],
@@ -383,7 +384,7 @@ impl StokesSolver {
             cloud_flux(kern, &mut ksum);
         }
         row.resize(n * W, 0.0);
-        contract_far::<W>(tables, kern, row);
+        contract_far::<W, F>(tables, kern, row);
         for &(e, slot) in special.iter() {
             let plans = &self.rules.elements[e];
             let (centre, diam) = prep.spheres[e];
@@ -391,14 +392,14 @@ impl StokesSolver {
                 let (g, values) = self.adaptive_plan(e, &y, ctrl, diam, &plans.indices);
                 let m = plans.indices.len();
                 let vt = transpose(|q, i| values[q * m + i], g.x.len(), m);
-                add_element::<W>(&g, &vt, &plans.indices, &y, row, &mut ksum, tmp);
+                add_element::<W, F>(&g, &vt, &plans.indices, &y, row, &mut ksum, tmp);
             } else {
                 let m = plans.indices.len();
                 let vt = match slot {
                     1 => plans.near.values(m),
                     s => plans.singular[s - 2].values(m),
                 };
-                add_element::<W>(
+                add_element::<W, F>(
                     &prep.geo[e][slot],
                     vt,
                     &plans.indices,
