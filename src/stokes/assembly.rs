@@ -3,12 +3,12 @@
 //! One collocation point's block row is accumulated in a compact form: for every control
 //! point `i`, `W` numbers, the 6 symmetric components of `int G N_i dS` followed (when
 //! `W = 12`) by the 6 of `int T.n N_i dS`. The far field of the whole surface is one point
-//! cloud (every element's regular-rule points, structure of arrays): its kernels are
-//! evaluated in one pass, the points of elements that need another plan are zeroed, and
-//! the row is contracted per control point with a geometry-independent table of the
-//! basis values `(q, N_i(x_q))` of its support. The remaining elements (near, adaptive,
-//! singular) are handled one by one with their plans' basis values stored per local
-//! control point (contiguous over the quadrature points).
+//! cloud (every element's regular-rule points, structure of arrays) whose kernels are
+//! evaluated in one vectorised pass; each far element then contracts its points' kernels
+//! with its basis values into the rows of its control points. The remaining elements
+//! (near, adaptive, singular) evaluate their plans' kernels one by one. Basis values are
+//! stored per local control point, contiguous over the quadrature points, and shared
+//! between elements with identical tables (see `rules`), so they stay in cache.
 
 use crate::mesh::Point;
 
@@ -19,11 +19,6 @@ use super::rules::{PlanGeometry, StokesRules};
 pub(crate) struct Tables {
     /// The far points of element `e` are `far_start[e]..far_start[e + 1]` of the cloud.
     pub far_start: Vec<usize>,
-    /// By control point `i`: cloud points `far_q[far_ptr[i]..far_ptr[i + 1]]` and the
-    /// values `far_n` of `N_i` there (increasing `q`).
-    pub far_ptr: Vec<usize>,
-    pub far_q: Vec<u32>,
-    pub far_n: Vec<f64>,
 }
 
 /// `values[q * m + i]` transposed to `[i * nq + q]`.
@@ -38,38 +33,13 @@ pub(crate) fn transpose(values: impl Fn(usize, usize) -> f64, nq: usize, m: usiz
 }
 
 impl Tables {
-    pub fn new(rules: &StokesRules, n_control: usize) -> Self {
+    pub fn new(rules: &StokesRules) -> Self {
         let mut far_start = Vec::with_capacity(rules.elements.len() + 1);
         far_start.push(0);
-        let mut lists: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n_control];
         for p in &rules.elements {
-            let start = *far_start.last().unwrap();
-            let m = p.indices.len();
-            for q in 0..p.far.len() {
-                for (i, &gi) in p.indices.iter().enumerate() {
-                    let v = p.far.value(q, i, m);
-                    if v != 0.0 {
-                        lists[gi].push(((start + q) as u32, v));
-                    }
-                }
-            }
-            far_start.push(start + p.far.len());
+            far_start.push(far_start.last().unwrap() + p.far.len());
         }
-        let mut far_ptr = vec![0];
-        let (mut far_q, mut far_n) = (Vec::new(), Vec::new());
-        for l in lists {
-            for (q, v) in l {
-                far_q.push(q);
-                far_n.push(v);
-            }
-            far_ptr.push(far_q.len());
-        }
-        Self {
-            far_start,
-            far_ptr,
-            far_q,
-            far_n,
-        }
+        Self { far_start }
     }
 }
 
@@ -155,21 +125,77 @@ fn fmadd<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// `row[i] = sum_q N_i(x_q) K(x_q)` over the far table (overwrites `row`).
+/// Adds `sum_q N_i(x_q) K(x_q)` over the points of one element (kernels `kern`, basis
+/// values `vt[i * nq + q]` of its local control points `indices`) to `row`, and the
+/// stresslet flux to `ksum` (if `W = 12`).
 #[inline(always)]
-pub(crate) fn contract_far<const W: usize, const F: bool>(tables: &Tables, kern: &[f64], row: &mut [f64]) {
-    for (i, r) in row.chunks_exact_mut(W).enumerate() {
-        let (a, b) = (tables.far_ptr[i], tables.far_ptr[i + 1]);
-        let mut acc = [0.0; W];
-        for (&q, &v) in tables.far_q[a..b].iter().zip(&tables.far_n[a..b]) {
-            let k: &[f64; W] = kern[q as usize * W..(q as usize + 1) * W]
-                .try_into()
-                .unwrap();
-            for j in 0..W {
-                acc[j] = fmadd::<F>(v, k[j], acc[j]);
+pub(crate) fn contract_element<const W: usize, const F: bool>(
+    kern: &[f64],
+    vt: &[f64],
+    indices: &[usize],
+    row: &mut [f64],
+    ksum: &mut [f64; 6],
+) {
+    let nq = kern.len() / W;
+    if W == 12 {
+        for k in kern.chunks_exact(W) {
+            for j in 0..6 {
+                ksum[j] += k[6 + j];
             }
         }
-        r.copy_from_slice(&acc);
+    }
+    // The regular rule on a regular patch (12 control points) with sizes known at compile
+    // time, unrolled; anything else generic.
+    if nq == 7 && indices.len() == 12 {
+        contract_fixed::<W, F, 7>(kern, vt, indices, row);
+    } else {
+        contract_generic::<W, F>(kern, vt, indices, row, nq);
+    }
+}
+
+#[inline(always)]
+fn contract_fixed<const W: usize, const F: bool, const NQ: usize>(
+    kern: &[f64],
+    vt: &[f64],
+    indices: &[usize],
+    row: &mut [f64],
+) {
+    let kern = &kern[..NQ * W];
+    for (i, &gi) in indices.iter().enumerate() {
+        let v: &[f64; NQ] = vt[i * NQ..(i + 1) * NQ].try_into().unwrap();
+        let mut acc = [0.0; W];
+        for q in 0..NQ {
+            let k: &[f64; W] = kern[q * W..(q + 1) * W].try_into().unwrap();
+            for j in 0..W {
+                acc[j] = fmadd::<F>(v[q], k[j], acc[j]);
+            }
+        }
+        let r: &mut [f64; W] = (&mut row[gi * W..(gi + 1) * W]).try_into().unwrap();
+        for j in 0..W {
+            r[j] += acc[j];
+        }
+    }
+}
+
+#[inline(always)]
+fn contract_generic<const W: usize, const F: bool>(
+    kern: &[f64],
+    vt: &[f64],
+    indices: &[usize],
+    row: &mut [f64],
+    nq: usize,
+) {
+    for (i, &gi) in indices.iter().enumerate() {
+        let v = &vt[i * nq..(i + 1) * nq];
+        let mut acc = [0.0; W];
+        for (q, k) in kern.chunks_exact(W).enumerate() {
+            for j in 0..W {
+                acc[j] = fmadd::<F>(v[q], k[j], acc[j]);
+            }
+        }
+        for (r, a) in row[gi * W..(gi + 1) * W].iter_mut().zip(&acc) {
+            *r += a;
+        }
     }
 }
 
@@ -203,28 +229,7 @@ pub(crate) fn add_element<const W: usize, const F: bool>(
             }
         }
     }
-    for (i, &gi) in indices.iter().enumerate() {
-        let v = &vt[i * nq..(i + 1) * nq];
-        let mut acc = [0.0; W];
-        for (q, k) in tmp.chunks_exact(W).enumerate() {
-            for j in 0..W {
-                acc[j] = fmadd::<F>(v[q], k[j], acc[j]);
-            }
-        }
-        for (r, a) in row[gi * W..(gi + 1) * W].iter_mut().zip(&acc) {
-            *r += a;
-        }
-    }
-}
-
-/// Sums the stresslet part of the (zeroed where not far) cloud kernels.
-#[inline(always)]
-pub(crate) fn cloud_flux(kern: &[f64], ksum: &mut [f64; 6]) {
-    for k in kern.chunks_exact(12) {
-        for j in 0..6 {
-            ksum[j] += k[6 + j];
-        }
-    }
+    contract_generic::<W, F>(tmp, vt, indices, row, nq);
 }
 
 /// A row-major dense matrix with a parallel product (the single layer, and the double-layer

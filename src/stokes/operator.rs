@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::assembly::{
-    add_element, cloud_flux, cloud_kernels, contract_far, transpose, Cloud, RowMajor, Tables,
+    add_element, cloud_kernels, contract_element, transpose, Cloud, RowMajor, Tables,
 };
 use super::flow::BackgroundFlow;
 use super::kernels::full;
@@ -197,7 +197,7 @@ impl StokesSolver {
     /// Tabulates the quadrature plans of `surface`.
     pub fn new(surface: &LoopSurface, params: StokesParams) -> Result<Self, StokesError> {
         let rules = StokesRules::new(surface, params.quadrature)?;
-        let tables = Tables::new(&rules, surface.n_control_points());
+        let tables = Tables::new(&rules);
         Ok(Self {
             surface: surface.clone(),
             rules,
@@ -372,19 +372,24 @@ impl StokesSolver {
         kern.resize(prep.cloud.len() * W, 0.0);
         cloud_kernels::<W>(&prep.cloud, &y, kern);
         special.clear();
+        row.clear();
+        row.resize(n * W, 0.0);
+        let mut ksum = [0.0; 6];
         for (e, tri) in self.surface.mesh().triangles().iter().enumerate() {
             let slot = prep.slot(&y, vertex, e, tri, quad.near_factor);
-            if slot != 0 {
-                kern[tables.far_start[e] * W..tables.far_start[e + 1] * W].fill(0.0);
+            if slot == 0 {
+                let plans = &self.rules.elements[e];
+                contract_element::<W, F>(
+                    &kern[tables.far_start[e] * W..tables.far_start[e + 1] * W],
+                    plans.far.values(plans.indices.len()),
+                    &plans.indices,
+                    row,
+                    &mut ksum,
+                );
+            } else {
                 special.push((e, slot));
             }
         }
-        let mut ksum = [0.0; 6];
-        if W == 12 {
-            cloud_flux(kern, &mut ksum);
-        }
-        row.resize(n * W, 0.0);
-        contract_far::<W, F>(tables, kern, row);
         for &(e, slot) in special.iter() {
             let plans = &self.rules.elements[e];
             let (centre, diam) = prep.spheres[e];
