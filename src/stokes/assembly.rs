@@ -12,7 +12,8 @@
 
 use crate::mesh::Point;
 
-use super::rules::{PlanGeometry, StokesRules};
+pub(crate) use super::rules::Cloud;
+use super::rules::StokesRules;
 
 /// Geometry-independent tables of the assembly.
 #[derive(Clone, Debug)]
@@ -40,28 +41,6 @@ impl Tables {
             far_start.push(far_start.last().unwrap() + p.far.len());
         }
         Self { far_start }
-    }
-}
-
-/// The far point cloud of one geometry: positions, vector area elements and their norms.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct Cloud {
-    pub x: [Vec<f64>; 3],
-    pub ds: [Vec<f64>; 3],
-    pub w: Vec<f64>,
-}
-
-impl Cloud {
-    pub fn push(&mut self, x: &Point, ds: &Point) {
-        for a in 0..3 {
-            self.x[a].push(x[a]);
-            self.ds[a].push(ds[a]);
-        }
-        self.w.push(ds.norm());
-    }
-
-    pub fn len(&self) -> usize {
-        self.w.len()
     }
 }
 
@@ -149,10 +128,12 @@ pub(crate) fn contract_element<const W: usize, const F: bool>(
     if nq == 7 && indices.len() == 12 {
         contract_fixed::<W, F, 7>(kern, vt, indices, row);
     } else {
-        contract_generic::<W, F>(kern, vt, indices, row, nq);
+        contract_fixed::<W, F, 0>(kern, vt, indices, row);
     }
 }
 
+/// `row[indices[i]] += sum_q vt[i * nq + q] kern[q]` (kernels of `W` numbers) for `NQ`
+/// points if `NQ > 0` (unrolled), else for `kern.len() / W`.
 #[inline(always)]
 fn contract_fixed<const W: usize, const F: bool, const NQ: usize>(
     kern: &[f64],
@@ -160,41 +141,48 @@ fn contract_fixed<const W: usize, const F: bool, const NQ: usize>(
     indices: &[usize],
     row: &mut [f64],
 ) {
-    let kern = &kern[..NQ * W];
-    for (i, &gi) in indices.iter().enumerate() {
-        let v: &[f64; NQ] = vt[i * NQ..(i + 1) * NQ].try_into().unwrap();
-        let mut acc = [0.0; W];
-        for q in 0..NQ {
-            let k: &[f64; W] = kern[q * W..(q + 1) * W].try_into().unwrap();
-            for j in 0..W {
-                acc[j] = fmadd::<F>(v[q], k[j], acc[j]);
-            }
-        }
-        let r: &mut [f64; W] = (&mut row[gi * W..(gi + 1) * W]).try_into().unwrap();
-        for j in 0..W {
-            r[j] += acc[j];
-        }
+    let nq = if NQ > 0 { NQ } else { kern.len() / W };
+    let kern = &kern[..nq * W];
+    let m = indices.len();
+    let vt = &vt[..m * nq];
+    // Four control points at a time: independent accumulation chains, and each kernel
+    // value loaded once for the four.
+    let mut i0 = 0;
+    while i0 + 4 <= m {
+        contract_block::<W, F, NQ, 4>(kern, vt, &indices[i0..i0 + 4], i0, nq, row);
+        i0 += 4;
+    }
+    while i0 < m {
+        contract_block::<W, F, NQ, 1>(kern, vt, &indices[i0..i0 + 1], i0, nq, row);
+        i0 += 1;
     }
 }
 
 #[inline(always)]
-fn contract_generic<const W: usize, const F: bool>(
+fn contract_block<const W: usize, const F: bool, const NQ: usize, const B: usize>(
     kern: &[f64],
     vt: &[f64],
-    indices: &[usize],
-    row: &mut [f64],
+    gis: &[usize],
+    i0: usize,
     nq: usize,
+    row: &mut [f64],
 ) {
-    for (i, &gi) in indices.iter().enumerate() {
-        let v = &vt[i * nq..(i + 1) * nq];
-        let mut acc = [0.0; W];
-        for (q, k) in kern.chunks_exact(W).enumerate() {
+    let nq = if NQ > 0 { NQ } else { nq };
+    let v: [&[f64]; B] = std::array::from_fn(|b| &vt[(i0 + b) * nq..(i0 + b + 1) * nq]);
+    let mut acc = [[0.0; W]; B];
+    for (q, k) in kern.chunks_exact(W).take(nq).enumerate() {
+        for b in 0..B {
+            let vq = v[b][q];
             for j in 0..W {
-                acc[j] = fmadd::<F>(v[q], k[j], acc[j]);
+                acc[b][j] = fmadd::<F>(vq, k[j], acc[b][j]);
             }
         }
-        for (r, a) in row[gi * W..(gi + 1) * W].iter_mut().zip(&acc) {
-            *r += a;
+    }
+    for b in 0..B {
+        let gi = gis[b];
+        let r: &mut [f64; W] = (&mut row[gi * W..(gi + 1) * W]).try_into().unwrap();
+        for j in 0..W {
+            r[j] += acc[b][j];
         }
     }
 }
@@ -204,7 +192,7 @@ fn contract_generic<const W: usize, const F: bool>(
 /// `ksum` (if `W = 12`). `tmp` is scratch.
 #[inline(always)]
 pub(crate) fn add_element<const W: usize, const F: bool>(
-    g: &PlanGeometry,
+    g: &Cloud,
     vt: &[f64],
     indices: &[usize],
     y: &Point,
@@ -212,24 +200,18 @@ pub(crate) fn add_element<const W: usize, const F: bool>(
     ksum: &mut [f64; 6],
     tmp: &mut Vec<f64>,
 ) {
-    let nq = g.x.len();
+    let nq = g.len();
     tmp.clear();
     tmp.resize(nq * W, 0.0);
-    for (q, o) in tmp.chunks_exact_mut(W).enumerate() {
-        let (x, ds) = (&g.x[q], &g.ds[q]);
-        kernel::<W>(
-            [x.x - y.x, x.y - y.y, x.z - y.z],
-            [ds.x, ds.y, ds.z],
-            ds.norm(),
-            o,
-        );
-        if W == 12 {
+    cloud_kernels::<W>(g, y, tmp);
+    if W == 12 {
+        for k in tmp.chunks_exact(W) {
             for j in 0..6 {
-                ksum[j] += o[6 + j];
+                ksum[j] += k[6 + j];
             }
         }
     }
-    contract_generic::<W, F>(tmp, vt, indices, row, nq);
+    contract_fixed::<W, F, 0>(tmp, vt, indices, row);
 }
 
 /// A row-major dense matrix with a parallel product (the single layer, and the double-layer

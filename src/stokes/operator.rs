@@ -107,7 +107,7 @@ pub struct StokesOperator<'a> {
 /// diameters.
 struct Prepared {
     collocation: Vec<Point>,
-    geo: Vec<[PlanGeometry; 5]>,
+    geo: Vec<[Cloud; 5]>,
     spheres: Vec<(Point, f64)>,
     /// The far points of all elements, in element order.
     cloud: Cloud,
@@ -125,17 +125,17 @@ struct Scratch {
 impl Prepared {
     fn new(solver: &StokesSolver, ctrl: &[Point]) -> Self {
         let collocation = solver.surface.limit().positions(ctrl);
-        let geo: Vec<[PlanGeometry; 5]> = solver
+        let geo: Vec<[Cloud; 5]> = solver
             .rules
             .elements
             .par_iter()
             .map(|p| {
                 [
-                    p.far.geometry(&p.indices, ctrl),
-                    p.near.geometry(&p.indices, ctrl),
-                    p.singular[0].geometry(&p.indices, ctrl),
-                    p.singular[1].geometry(&p.indices, ctrl),
-                    p.singular[2].geometry(&p.indices, ctrl),
+                    p.far.cloud(&p.indices, ctrl),
+                    p.near.cloud(&p.indices, ctrl),
+                    p.singular[0].cloud(&p.indices, ctrl),
+                    p.singular[1].cloud(&p.indices, ctrl),
+                    p.singular[2].cloud(&p.indices, ctrl),
                 ]
             })
             .collect();
@@ -154,9 +154,7 @@ impl Prepared {
             .collect();
         let mut cloud = Cloud::default();
         for g in geo.iter() {
-            for (x, ds) in g[0].x.iter().zip(&g[0].ds) {
-                cloud.push(x, ds);
-            }
+            cloud.extend(&g[0]);
         }
         Self {
             collocation,
@@ -397,7 +395,15 @@ impl StokesSolver {
                 let (g, values) = self.adaptive_plan(e, &y, ctrl, diam, &plans.indices);
                 let m = plans.indices.len();
                 let vt = transpose(|q, i| values[q * m + i], g.x.len(), m);
-                add_element::<W, F>(&g, &vt, &plans.indices, &y, row, &mut ksum, tmp);
+                add_element::<W, F>(
+                    &Cloud::from(&g),
+                    &vt,
+                    &plans.indices,
+                    &y,
+                    row,
+                    &mut ksum,
+                    tmp,
+                );
             } else {
                 let m = plans.indices.len();
                 let vt = match slot {

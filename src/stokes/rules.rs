@@ -264,6 +264,55 @@ pub struct PlanGeometry {
     pub ds: Vec<Point>,
 }
 
+/// Geometry of one plan (or of several) for one state as a structure of arrays:
+/// positions, vector area elements `n |a1 x a2| w` and their norms.
+#[derive(Clone, Debug, Default)]
+pub struct Cloud {
+    pub x: [Vec<f64>; 3],
+    pub ds: [Vec<f64>; 3],
+    pub w: Vec<f64>,
+}
+
+impl Cloud {
+    /// Appends a point.
+    pub fn push(&mut self, x: &Point, ds: &Point) {
+        for a in 0..3 {
+            self.x[a].push(x[a]);
+            self.ds[a].push(ds[a]);
+        }
+        self.w.push(ds.norm());
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.w.len()
+    }
+
+    /// Whether there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.w.is_empty()
+    }
+
+    /// Appends all points of `other`.
+    pub fn extend(&mut self, other: &Cloud) {
+        for a in 0..3 {
+            self.x[a].extend_from_slice(&other.x[a]);
+            self.ds[a].extend_from_slice(&other.ds[a]);
+        }
+        self.w.extend_from_slice(&other.w);
+    }
+}
+
+impl From<&PlanGeometry> for Cloud {
+    fn from(g: &PlanGeometry) -> Self {
+        let mut c = Cloud::default();
+        for (x, ds) in g.x.iter().zip(&g.ds) {
+            c.push(x, ds);
+        }
+        c
+    }
+}
+
 impl Plan {
     /// Number of points.
     pub fn len(&self) -> usize {
@@ -289,6 +338,16 @@ impl Plan {
 
     /// Positions and vector area elements for control points `ctrl` (global indexing).
     pub fn geometry(&self, indices: &[usize], ctrl: &[Point]) -> PlanGeometry {
+        let c = self.cloud(indices, ctrl);
+        let p = |v: &[Vec<f64>; 3], q: usize| Point::new(v[0][q], v[1][q], v[2][q]);
+        PlanGeometry {
+            x: (0..c.len()).map(|q| p(&c.x, q)).collect(),
+            ds: (0..c.len()).map(|q| p(&c.ds, q)).collect(),
+        }
+    }
+
+    /// [`Self::geometry`] as a structure of arrays.
+    pub fn cloud(&self, indices: &[usize], ctrl: &[Point]) -> Cloud {
         #[cfg(target_arch = "x86_64")]
         {
             if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
@@ -301,12 +360,12 @@ impl Plan {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn geometry_avx2(&self, indices: &[usize], ctrl: &[Point]) -> PlanGeometry {
+    unsafe fn geometry_avx2(&self, indices: &[usize], ctrl: &[Point]) -> Cloud {
         self.geometry_impl(indices, ctrl)
     }
 
     #[inline(always)]
-    fn geometry_impl(&self, indices: &[usize], ctrl: &[Point]) -> PlanGeometry {
+    fn geometry_impl(&self, indices: &[usize], ctrl: &[Point]) -> Cloud {
         let m = indices.len();
         let nq = self.len();
         // x, a1 = dx/dxi, a2 = dx/deta, component by component, over the points.
@@ -323,18 +382,26 @@ impl Plan {
                 }
             }
         }
-        let col = |k: usize, q: usize| acc[k * nq + q];
-        let mut g = PlanGeometry {
-            x: Vec::with_capacity(nq),
-            ds: Vec::with_capacity(nq),
+        let col = |k: usize| &acc[k * nq..(k + 1) * nq];
+        let (a1x, a1y, a1z) = (col(3), col(4), col(5));
+        let (a2x, a2y, a2z) = (col(6), col(7), col(8));
+        let w = &self.weights[..nq];
+        let dx: Vec<f64> = (0..nq)
+            .map(|q| (a1y[q] * a2z[q] - a1z[q] * a2y[q]) * w[q])
+            .collect();
+        let dy: Vec<f64> = (0..nq)
+            .map(|q| (a1z[q] * a2x[q] - a1x[q] * a2z[q]) * w[q])
+            .collect();
+        let dz: Vec<f64> = (0..nq)
+            .map(|q| (a1x[q] * a2y[q] - a1y[q] * a2x[q]) * w[q])
+            .collect();
+        let g = Cloud {
+            x: [col(0).to_vec(), col(1).to_vec(), col(2).to_vec()],
+            w: (0..nq)
+                .map(|q| (dx[q] * dx[q] + dy[q] * dy[q] + dz[q] * dz[q]).sqrt())
+                .collect(),
+            ds: [dx, dy, dz],
         };
-        for (q, &w) in self.weights.iter().enumerate() {
-            let x = Point::new(col(0, q), col(1, q), col(2, q));
-            let a1 = Point::new(col(3, q), col(4, q), col(5, q));
-            let a2 = Point::new(col(6, q), col(7, q), col(8, q));
-            g.x.push(x);
-            g.ds.push(a1.cross(&a2) * w);
-        }
         g
     }
 }
