@@ -103,11 +103,11 @@ pub struct StokesOperator<'a> {
 }
 
 /// Per-geometry data shared by the assembly and the diagnostics: collocation points, plan
-/// geometries of every element (far, near, singular at corners 0..3), element centres and
-/// diameters.
+/// geometries of every element (far, near; the singular ones, each used by one collocation
+/// point only, are computed when needed), element centres and diameters.
 struct Prepared {
     collocation: Vec<Point>,
-    geo: Vec<[Cloud; 5]>,
+    near: Vec<Cloud>,
     spheres: Vec<(Point, f64)>,
     /// The far points of all elements, in element order.
     cloud: Cloud,
@@ -125,20 +125,17 @@ struct Scratch {
 impl Prepared {
     fn new(solver: &StokesSolver, ctrl: &[Point]) -> Self {
         let collocation = solver.surface.limit().positions(ctrl);
-        let geo: Vec<[Cloud; 5]> = solver
+        let (far, near): (Vec<Cloud>, Vec<Cloud>) = solver
             .rules
             .elements
             .par_iter()
             .map(|p| {
-                [
+                (
                     p.far.cloud(&p.indices, ctrl),
                     p.near.cloud(&p.indices, ctrl),
-                    p.singular[0].cloud(&p.indices, ctrl),
-                    p.singular[1].cloud(&p.indices, ctrl),
-                    p.singular[2].cloud(&p.indices, ctrl),
-                ]
+                )
             })
-            .collect();
+            .unzip();
         let spheres = solver
             .surface
             .mesh()
@@ -153,12 +150,12 @@ impl Prepared {
             })
             .collect();
         let mut cloud = Cloud::default();
-        for g in geo.iter() {
-            cloud.extend(&g[0]);
+        for g in &far {
+            cloud.extend(g);
         }
         Self {
             collocation,
-            geo,
+            near,
             spheres,
             cloud,
         }
@@ -404,15 +401,21 @@ impl StokesSolver {
                     &mut ksum,
                     tmp,
                 );
-            } else {
-                let m = plans.indices.len();
-                let vt = match slot {
-                    1 => plans.near.values(m),
-                    s => plans.singular[s - 2].values(m),
-                };
+            } else if slot == 1 {
                 add_element::<W, F>(
-                    &prep.geo[e][slot],
-                    vt,
+                    &prep.near[e],
+                    plans.near.values(plans.indices.len()),
+                    &plans.indices,
+                    &y,
+                    row,
+                    &mut ksum,
+                    tmp,
+                );
+            } else {
+                let plan = &plans.singular[slot - 2];
+                add_element::<W, F>(
+                    &plan.cloud(&plans.indices, ctrl),
+                    plan.values(plans.indices.len()),
                     &plans.indices,
                     &y,
                     row,
