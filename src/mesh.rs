@@ -213,6 +213,18 @@ impl ControlMesh {
     }
 }
 
+/// Flattens points to `[x0, y0, z0, x1, ...]` (the layout of the dense operators).
+pub fn flatten(v: &[Point]) -> Vec<f64> {
+    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+}
+
+/// Inverse of [`flatten`].
+pub fn unflatten(v: &[f64]) -> Vec<Point> {
+    v.chunks_exact(3)
+        .map(|c| Point::new(c[0], c[1], c[2]))
+        .collect()
+}
+
 /// Loop's vertex weight `beta(n) = (1/n)(5/8 - (3/8 + cos(2 pi/n)/4)^2)` (1/16 for n = 6).
 pub fn loop_beta(n: usize) -> f64 {
     let nf = n as f64;

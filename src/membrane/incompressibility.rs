@@ -61,7 +61,6 @@
 
 use std::sync::Arc;
 
-use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -94,17 +93,7 @@ pub fn nodal_areas(quad: &MembraneQuadrature, ctrl: &[Point]) -> Result<Vec<f64>
     Ok(a)
 }
 
-/// Flattens points to `[x0, y0, z0, x1, ...]`.
-pub fn flatten(v: &[Point]) -> Vec<f64> {
-    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
-}
-
-/// Inverse of [`flatten`].
-pub fn unflatten(v: &[f64]) -> Vec<Point> {
-    v.chunks_exact(3)
-        .map(|c| Vector3::new(c[0], c[1], c[2]))
-        .collect()
-}
+pub use crate::mesh::{flatten, unflatten};
 
 /// Triplets of `D` and nodal-area contributions of one element.
 type ElementBlock = (Vec<(usize, usize, f64)>, Vec<(usize, f64)>);

@@ -14,7 +14,7 @@ use super::flow::BackgroundFlow;
 use super::kernels::full;
 use super::rules::{PlanGeometry, StokesQuadParams, StokesRules};
 use crate::linalg::{gmres, CsrMatrix, DenseLu, DenseMatrix, GmresError, GmresParams};
-use crate::mesh::Point;
+use crate::mesh::{flatten, unflatten, Point};
 use crate::quadrature::QuadratureError;
 use crate::surface::LoopSurface;
 
@@ -513,14 +513,6 @@ impl StokesSolver {
             })
             .collect()
     }
-}
-
-fn flatten(v: &[Point]) -> Vec<f64> {
-    v.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
-}
-
-fn unflatten(v: &[f64]) -> Vec<Point> {
-    v.chunks(3).map(|c| Point::new(c[0], c[1], c[2])).collect()
 }
 
 impl StokesOperator<'_> {
