@@ -34,6 +34,18 @@ enum Command {
     /// Measure cost and accuracy; one JSON object per line and measured part.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Run a scene (TOML, see README "Scenes"): writes timeseries.csv, summary.json and VTU
+    /// snapshots into --out; one log line per sample on stderr.
+    Scene(SceneArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct SceneArgs {
+    /// The scene file.
+    file: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(Subcommand, Debug)]
@@ -106,7 +118,31 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Bench(BenchCommand::Membrane { levels }) => {
             print_records(rbcflow::bench::membrane::run(&levels)?)
         }
+        Command::Scene(args) => scene(args),
     }
+}
+
+fn scene(args: SceneArgs) -> CliResult {
+    let text = std::fs::read_to_string(&args.file)
+        .map_err(|e| format!("cannot read {}: {e}", args.file.display()))?;
+    let resolved = rbcflow::scene::Scene::from_toml(&text)?.resolve()?;
+    for note in &resolved.notes {
+        eprintln!("note: {note}");
+    }
+    let summary = rbcflow::scene::run(&resolved, &args.out, &mut |line| eprintln!("{line}"))?;
+    println!(
+        "{}",
+        json!({
+            "out": args.out.display().to_string(),
+            "steps": summary.steps,
+            "wall_s": summary.wall_s,
+            "regime": summary.classification.regime,
+            "frequency": summary.classification.frequency,
+            "volume_drift": summary.volume_drift,
+            "area_drift": summary.area_drift,
+        })
+    );
+    Ok(())
 }
 
 /// Prints benchmark records, one JSON object per line.

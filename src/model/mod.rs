@@ -1,0 +1,677 @@
+//! The four membrane strategies of the paper (Table 1) as compositions of the membrane parts,
+//! and the membrane velocity of a state (DESIGN.md section 1, eqs. 2.1-2.2 of the paper):
+//!
+//! ```text
+//! f_RBC = f_BL + f_SC                      (force density ON the fluid, f = -dW/dx)
+//! v_BL  = P( v_inf + G f_RBC )             (P: surface-incompressibility projection,
+//!                                           vesicle bilayers only; identity otherwise)
+//! v_SC  = v_BL + (1/C_f*) (I - n n) f_SC   (sliding, L2-projected; double layers only)
+//! dX/dt = v_SC                             (the mesh is the cytoskeleton)
+//! ```
+//!
+//! | kind | bilayer (`f_BL`) | cytoskeleton (`f_SC`) | `P` |
+//! |---|---|---|---|
+//! | vesicle | Helfrich + tension | - | yes |
+//! | capsule | Skalak (G_s = 1, C = 80) + Helfrich + global area (k_s = 1e3/6) | - | no |
+//! | vesicle-capsule | Helfrich + tension | Skalak (G_s = 1, C = 2) | yes |
+//! | capsule-capsule | Skalak (G_s = 1e-3/6, C = 80) + Helfrich + k_s | Skalak (G_s = 1, C = 2) | no |
+//!
+//! Units (DESIGN.md): lengths in `R = 2.82 um`, moduli in `mu_s = 6 uN/m`, time in
+//! `eta_ext R / mu_s`. Hence `K = k_b/(R^2 mu_s) = 2.4e-19/((2.82e-6)^2 6e-6) = 5.03e-3`,
+//! `k_s = 1e3/6`, bilayer `G_s = 1e-3/6`, and the friction
+//! `C_f* = C_f R / eta_ext = 144e6 * 2.82e-6 / 25e-3 = 1.62e4` for `C_f = 144 pN s um^-3`
+//! (`= 1.44e8 Pa s m^-1`) and `eta_ext = 25 mPa s` ([`DEFAULT_FRICTION`]; the scene summary
+//! records this choice).
+//!
+//! Mesh motion: the mesh follows `v_SC` exactly in the double-layer models and `v` in the
+//! capsule. A pure vesicle carries no surface state; by default its nodes move with the
+//! normal part of the lipid velocity only, `v_mesh = v - M^-1 T v` (the L2 projection of
+//! `(I - n n) v` removed; [`VesicleMesh`]), so that tank-treading does not shear the mesh.
+//! The tangential part changes neither the shape nor the total area.
+//!
+//! Capsule-capsule: the bilayer's stress-free state is carried by its reference map
+//! `R(xi, t)` (a Loop field on the mesh, [`crate::membrane::ReferenceMap`]), advected with
+//! the relative velocity `w = v_SC - v_BL`; the bilayer Skalak energy uses `R` as its
+//! reference. Without sliding `w = 0` and `R` stays the reference shape.
+
+pub mod mobility;
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::membrane::{
+    AreaConstraint, Helfrich, Hyperelastic, HyperelasticLaw, MassMatrix, MechanicsParams,
+    MembraneEnergy, MembraneError, MembraneQuadrature, ReferenceMap, Sliding, TensionParams,
+    TensionSolver,
+};
+use crate::membrane::incompressibility::TensionReport;
+use crate::mesh::Point;
+use crate::shapes::{ShapeError, ShapeKind, ShapeSpec};
+use crate::stokes::{BackgroundFlow, StokesError, StokesParams, StokesSolver};
+use crate::surface::LoopSurface;
+
+pub use mobility::StokesMobility;
+
+/// `K = k_b/(R^2 mu_s)` for `k_b = 2.4e-19 J`, `R = 2.82 um`, `mu_s = 6 uN/m`.
+pub const DEFAULT_BENDING: f64 = 2.4e-19 / (2.82e-6 * 2.82e-6 * 6e-6);
+/// `k_s/mu_s = 1e3/6` (`k_s = 1e3 uN/m`).
+pub const DEFAULT_AREA_MODULUS: f64 = 1e3 / 6.0;
+/// `C_f* = C_f R/eta_ext` for `C_f = 144 pN s um^-3`, `R = 2.82 um`, `eta_ext = 25 mPa s`.
+pub const DEFAULT_FRICTION: f64 = 1.44e8 * 2.82e-6 / 25e-3;
+/// Physical inputs behind [`DEFAULT_FRICTION`], for the record.
+pub const DEFAULT_FRICTION_NOTE: &str =
+    "C_f* = C_f R / eta_ext with C_f = 144 pN s um^-3 (Table 1), R = 2.82 um, eta_ext = 25 mPa s";
+
+/// Errors of a model, naming the offending value.
+#[derive(Debug, Error)]
+pub enum ModelError {
+    #[error("{name} = {value} is out of range (allowed {allowed})")]
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        allowed: &'static str,
+    },
+    #[error("{0}")]
+    Invalid(String),
+    #[error("not implemented: {0}")]
+    Unsupported(String),
+    #[error("state has {got} values, the model expects {expected}")]
+    StateLength { got: usize, expected: usize },
+    #[error(transparent)]
+    Membrane(#[from] MembraneError),
+    #[error(transparent)]
+    Stokes(#[from] StokesError),
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+}
+
+/// The four strategies.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ModelKind {
+    Vesicle,
+    Capsule,
+    VesicleCapsule,
+    CapsuleCapsule,
+}
+
+impl ModelKind {
+    /// Whether the model has a separate cytoskeleton layer.
+    pub fn is_double_layer(self) -> bool {
+        matches!(self, ModelKind::VesicleCapsule | ModelKind::CapsuleCapsule)
+    }
+
+    /// Whether the bilayer is a 2D-incompressible fluid (tension as a Lagrange multiplier).
+    pub fn incompressible_bilayer(self) -> bool {
+        matches!(self, ModelKind::Vesicle | ModelKind::VesicleCapsule)
+    }
+}
+
+/// Stress-free shape of the cytoskeleton (and of the capsule-capsule bilayer).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReferenceKind {
+    /// The initial shape itself.
+    Initial,
+    /// A sphere with the area of the initial shape, point `i` of the mesh mapped radially
+    /// (the icosahedral direction of control point `i`, as used to build every shape).
+    Sphere,
+    /// Quasi-sphere of reduced volume 0.96 (not implemented yet).
+    QuasiSphere,
+    /// Quasi-sphere with `C0* = 4` (not implemented yet).
+    QuasiSphereC0,
+}
+
+/// The material of one layer. Terms switched off: `law = None`, `bending = 0`,
+/// `area_modulus = 0`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LayerParams {
+    /// In-plane hyperelastic law (moduli in `mu_s`), or none (fluid bilayer).
+    pub law: Option<HyperelasticLaw>,
+    /// `K = k_b/(R^2 mu_s)` (0 = no bending).
+    pub bending: f64,
+    /// `C0 R` (sign convention of [`Helfrich`]: `C0 = -2 H0`, positive favours convex).
+    pub spontaneous_curvature: f64,
+    /// `k_s/mu_s` of the global area penalty (0 = off).
+    pub area_modulus: f64,
+}
+
+/// How a pure vesicle's nodes move (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VesicleMesh {
+    /// Normal part of the lipid velocity only (default).
+    Normal,
+    /// The full lipid velocity (material mesh; shears under tank-treading).
+    Material,
+}
+
+/// A complete model: kind, layers, coupling, viscosity ratio.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelParams {
+    pub kind: ModelKind,
+    /// The single layer (vesicle, capsule) or the lipid bilayer (double layers).
+    pub bilayer: LayerParams,
+    /// The cytoskeleton (double layers only).
+    pub cytoskeleton: Option<LayerParams>,
+    /// Sliding between the layers (double layers only).
+    pub sliding: bool,
+    /// `C_f*` (double layers with sliding).
+    pub friction: f64,
+    /// `lambda = eta_int/eta_ext`.
+    pub viscosity_ratio: f64,
+    /// Reference shape of the elastic layers.
+    pub reference: ReferenceKind,
+    /// Relaxation rate `k` of the global area drift of an incompressible bilayer (target
+    /// `D v = -k (S - S0) A_j/S`, [`TensionSolver::global_area_target`]); 0 = exact
+    /// `D v = 0`. A documented correction; the drift is reported either way.
+    pub area_relaxation: f64,
+    /// Node motion of a pure vesicle.
+    pub vesicle_mesh: VesicleMesh,
+}
+
+impl ModelParams {
+    /// The paper's Table 1 values for `kind` (dimensionless), lambda = 1, reference =
+    /// initial shape (the quasi-sphere is not built yet), sliding on for double layers with
+    /// [`DEFAULT_FRICTION`].
+    pub fn paper(kind: ModelKind) -> Self {
+        let helfrich_only = LayerParams {
+            law: None,
+            bending: DEFAULT_BENDING,
+            spontaneous_curvature: 0.0,
+            area_modulus: 0.0,
+        };
+        let cyto = LayerParams {
+            law: Some(HyperelasticLaw::Skalak {
+                shear_modulus: 1.0,
+                area_ratio: 2.0,
+            }),
+            bending: 0.0,
+            spontaneous_curvature: 0.0,
+            area_modulus: 0.0,
+        };
+        let (bilayer, cytoskeleton) = match kind {
+            ModelKind::Vesicle => (helfrich_only, None),
+            ModelKind::Capsule => (
+                LayerParams {
+                    law: Some(HyperelasticLaw::Skalak {
+                        shear_modulus: 1.0,
+                        area_ratio: 80.0,
+                    }),
+                    bending: DEFAULT_BENDING,
+                    spontaneous_curvature: 0.0,
+                    area_modulus: DEFAULT_AREA_MODULUS,
+                },
+                None,
+            ),
+            ModelKind::VesicleCapsule => (helfrich_only, Some(cyto)),
+            ModelKind::CapsuleCapsule => (
+                LayerParams {
+                    law: Some(HyperelasticLaw::Skalak {
+                        shear_modulus: 1e-3 / 6.0,
+                        area_ratio: 80.0,
+                    }),
+                    bending: DEFAULT_BENDING,
+                    spontaneous_curvature: 0.0,
+                    area_modulus: DEFAULT_AREA_MODULUS,
+                },
+                Some(cyto),
+            ),
+        };
+        Self {
+            kind,
+            bilayer,
+            cytoskeleton,
+            sliding: kind.is_double_layer(),
+            friction: DEFAULT_FRICTION,
+            viscosity_ratio: 1.0,
+            reference: ReferenceKind::Initial,
+            area_relaxation: 0.0,
+            vesicle_mesh: VesicleMesh::Normal,
+        }
+    }
+
+    /// Checks every value and the consistency of the composition.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let pos = |name: &'static str, v: f64, zero: bool| -> Result<(), ModelError> {
+            if v.is_finite() && (v > 0.0 || (zero && v == 0.0)) {
+                Ok(())
+            } else {
+                Err(ModelError::InvalidParameter {
+                    name,
+                    value: v,
+                    allowed: if zero { "0 <= value < inf" } else { "0 < value < inf" },
+                })
+            }
+        };
+        pos("viscosity_ratio", self.viscosity_ratio, false)?;
+        pos("area_relaxation", self.area_relaxation, true)?;
+        if !(self.friction > 0.0) {
+            return Err(ModelError::InvalidParameter {
+                name: "friction",
+                value: self.friction,
+                allowed: "0 < value <= inf",
+            });
+        }
+        let layers: Vec<&LayerParams> =
+            std::iter::once(&self.bilayer).chain(self.cytoskeleton.iter()).collect();
+        for l in layers {
+            if let Some(law) = l.law {
+                law.validate()?;
+            }
+            pos("bending", l.bending, true)?;
+            pos("area_modulus", l.area_modulus, true)?;
+            if !l.spontaneous_curvature.is_finite() {
+                return Err(ModelError::InvalidParameter {
+                    name: "spontaneous_curvature",
+                    value: l.spontaneous_curvature,
+                    allowed: "finite",
+                });
+            }
+        }
+        let k = self.kind;
+        if k.is_double_layer() != self.cytoskeleton.is_some() {
+            return Err(ModelError::Invalid(format!(
+                "model {k:?}: a cytoskeleton layer is {} for this kind",
+                if k.is_double_layer() { "required" } else { "not allowed" }
+            )));
+        }
+        if k.incompressible_bilayer() && self.bilayer.law.is_some() {
+            return Err(ModelError::Invalid(format!(
+                "model {k:?}: the bilayer is a 2D fluid and takes no in-plane law"
+            )));
+        }
+        if !k.incompressible_bilayer() && k != ModelKind::CapsuleCapsule && self.bilayer.law.is_none() {
+            return Err(ModelError::Invalid(format!(
+                "model {k:?}: the membrane needs an in-plane law"
+            )));
+        }
+        if k == ModelKind::CapsuleCapsule && self.bilayer.law.is_none() {
+            return Err(ModelError::Invalid(
+                "model CapsuleCapsule: the bilayer needs an in-plane law".into(),
+            ));
+        }
+        if let Some(c) = &self.cytoskeleton {
+            if c.law.is_none() {
+                return Err(ModelError::Invalid(
+                    "the cytoskeleton needs an in-plane law".into(),
+                ));
+            }
+        }
+        if self.sliding && !k.is_double_layer() {
+            return Err(ModelError::Invalid(format!(
+                "sliding = true applies to double-layer models only, not {k:?}"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The state of a run: control points of the mesh, plus the bilayer reference map of the
+/// capsule-capsule model with sliding. Flattened for the integrator: `[X | R]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct State {
+    pub positions: Vec<Point>,
+    pub bilayer_reference: Option<Vec<Point>>,
+}
+
+impl State {
+    /// `[x0, y0, z0, x1, ...]` followed by the reference map if any.
+    pub fn flatten(&self) -> Vec<f64> {
+        let mut v: Vec<f64> = self.positions.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        if let Some(r) = &self.bilayer_reference {
+            v.extend(r.iter().flat_map(|p| [p.x, p.y, p.z]));
+        }
+        v
+    }
+}
+
+/// Energies of a state (dimensionless, in `mu_s R^2`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Energies {
+    /// In-plane elastic energy of the bilayer / single layer.
+    pub bilayer_elastic: f64,
+    /// In-plane elastic energy of the cytoskeleton.
+    pub cytoskeleton_elastic: f64,
+    /// Helfrich energy.
+    pub bending: f64,
+    /// Global area penalty.
+    pub area: f64,
+    /// Sum of all.
+    pub total: f64,
+}
+
+/// Everything computed for one state.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// `d/dt [X | R]`, flattened like [`State::flatten`].
+    pub rate: Vec<f64>,
+    /// Mesh (cytoskeleton) velocity `dX/dt`.
+    pub mesh_velocity: Vec<Point>,
+    /// Bilayer (fluid) velocity.
+    pub bilayer_velocity: Vec<Point>,
+    /// Cytoskeleton velocity (= bilayer velocity for single layers and without sliding).
+    pub cytoskeleton_velocity: Vec<Point>,
+    /// Tension coefficients of an incompressible bilayer.
+    pub tension: Option<Vec<f64>>,
+    /// Diagnostics of the tension solve.
+    pub tension_report: Option<TensionReport>,
+    /// Energies.
+    pub energies: Energies,
+    /// `max_i |v_SC,i - v_BL,i|` over control points (0 without sliding).
+    pub max_sliding: f64,
+}
+
+/// A model bound to a surface and a flow: the right-hand side of `d[X|R]/dt`.
+pub struct Model {
+    params: ModelParams,
+    flow: BackgroundFlow,
+    quad: Arc<MembraneQuadrature>,
+    stokes: StokesSolver,
+    /// Reference control points of the elastic layers.
+    reference: Vec<Point>,
+    /// Area of the initial shape (target of the vesicle area relaxation).
+    initial_area: f64,
+    bilayer_elastic: Option<Hyperelastic>,
+    cytoskeleton_elastic: Option<Hyperelastic>,
+    helfrich: Option<Helfrich>,
+    area: Option<AreaConstraint>,
+    tension_params: TensionParams,
+    /// Control-mesh edges `(a, b)`, `a < b`.
+    edges: Vec<(usize, usize)>,
+}
+
+impl Model {
+    /// Builds the model on `surface`, starting from `initial` (control points) with the
+    /// shape `spec` (used to build the reference sphere on the same mesh).
+    pub fn new(
+        params: ModelParams,
+        flow: BackgroundFlow,
+        surface: &LoopSurface,
+        spec: &ShapeSpec,
+        initial: &[Point],
+        stokes_params: StokesParams,
+    ) -> Result<Self, ModelError> {
+        params.validate()?;
+        let quad = MembraneQuadrature::new(surface, MechanicsParams::default())?;
+        quad.check_ctrl(initial)?;
+        let initial_area = crate::membrane::area::area(&quad, initial, None)?;
+        let reference = match params.reference {
+            ReferenceKind::Initial => initial.to_vec(),
+            ReferenceKind::Sphere => {
+                let sphere = ShapeSpec {
+                    kind: ShapeKind::Sphere,
+                    ..*spec
+                }
+                .build()?;
+                let a = crate::membrane::area::area(&quad, &sphere.control, None)?;
+                let s = (initial_area / a).sqrt();
+                sphere.control.iter().map(|p| p * s).collect()
+            }
+            ReferenceKind::QuasiSphere | ReferenceKind::QuasiSphereC0 => {
+                return Err(ModelError::Unsupported(format!(
+                    "reference {:?}: the quasi-sphere relaxation is not built yet (use \"initial\" or \"sphere\")",
+                    params.reference
+                )))
+            }
+        };
+        let b = &params.bilayer;
+        let bilayer_elastic = match b.law {
+            Some(law) => Some(Hyperelastic::new(quad.clone(), law, &reference)?),
+            None => None,
+        };
+        let cytoskeleton_elastic = match params.cytoskeleton.and_then(|c| c.law) {
+            Some(law) => Some(Hyperelastic::new(quad.clone(), law, &reference)?),
+            None => None,
+        };
+        let helfrich = if b.bending > 0.0 {
+            Some(Helfrich::new(quad.clone(), b.bending, b.spontaneous_curvature)?)
+        } else {
+            None
+        };
+        let area = if b.area_modulus > 0.0 {
+            let s0 = crate::membrane::area::area(&quad, &reference, None)?;
+            Some(AreaConstraint::new(quad.clone(), b.area_modulus, s0)?)
+        } else {
+            None
+        };
+        if let Some(c) = &params.cytoskeleton {
+            if c.bending > 0.0 || c.area_modulus > 0.0 {
+                return Err(ModelError::Unsupported(
+                    "bending or area modulus on the cytoskeleton layer (put them on the bilayer)"
+                        .into(),
+                ));
+            }
+        }
+        let stokes = StokesSolver::new(surface, stokes_params)?;
+        let mut edges: Vec<(usize, usize)> = surface
+            .mesh()
+            .triangles()
+            .iter()
+            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+            .map(|(a, b)| (a.min(b), a.max(b)))
+            .collect();
+        edges.sort_unstable();
+        edges.dedup();
+        Ok(Self {
+            edges,
+            params,
+            flow,
+            quad,
+            stokes,
+            reference,
+            initial_area,
+            bilayer_elastic,
+            cytoskeleton_elastic,
+            helfrich,
+            area,
+            tension_params: TensionParams::default(),
+        })
+    }
+
+    /// Shortest control-mesh edge of the control points `x`.
+    pub fn shortest_edge(&self, x: &[Point]) -> f64 {
+        self.edges
+            .iter()
+            .map(|&(a, b)| (x[a] - x[b]).norm())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ModelParams {
+        &self.params
+    }
+
+    /// The background flow.
+    pub fn flow(&self) -> &BackgroundFlow {
+        &self.flow
+    }
+
+    /// The membrane quadrature.
+    pub fn quadrature(&self) -> &Arc<MembraneQuadrature> {
+        &self.quad
+    }
+
+    /// The reference control points of the elastic layers.
+    pub fn reference(&self) -> &[Point] {
+        &self.reference
+    }
+
+    /// Whether the state carries the bilayer reference map.
+    pub fn has_reference_map(&self) -> bool {
+        self.params.kind == ModelKind::CapsuleCapsule && self.params.sliding
+    }
+
+    /// The initial state for the control points `initial`.
+    pub fn initial_state(&self, initial: &[Point]) -> State {
+        State {
+            positions: initial.to_vec(),
+            bilayer_reference: self.has_reference_map().then(|| self.reference.clone()),
+        }
+    }
+
+    /// Unflattens `[X | R]`.
+    pub fn unflatten(&self, y: &[f64]) -> Result<State, ModelError> {
+        let n = self.quad.n_control();
+        let expected = if self.has_reference_map() { 6 * n } else { 3 * n };
+        if y.len() != expected {
+            return Err(ModelError::StateLength {
+                got: y.len(),
+                expected,
+            });
+        }
+        let pts = |s: &[f64]| -> Vec<Point> {
+            s.chunks(3).map(|c| Point::new(c[0], c[1], c[2])).collect()
+        };
+        Ok(State {
+            positions: pts(&y[..3 * n]),
+            bilayer_reference: self.has_reference_map().then(|| pts(&y[3 * n..])),
+        })
+    }
+
+    /// Energies of a state (no velocity).
+    pub fn energies(&self, state: &State) -> Result<Energies, ModelError> {
+        let x = &state.positions;
+        let mut e = Energies::default();
+        if let Some(h) = self.bilayer_layer(state)? {
+            e.bilayer_elastic = h.energy(x)?;
+        }
+        if let Some(h) = &self.cytoskeleton_elastic {
+            e.cytoskeleton_elastic = h.energy(x)?;
+        }
+        if let Some(h) = &self.helfrich {
+            e.bending = h.energy(x)?;
+        }
+        if let Some(a) = &self.area {
+            e.area = a.energy(x)?;
+        }
+        e.total = e.bilayer_elastic + e.cytoskeleton_elastic + e.bending + e.area;
+        Ok(e)
+    }
+
+    /// The bilayer hyperelastic term with the reference of `state` (reference map if any).
+    fn bilayer_layer(&self, state: &State) -> Result<Option<std::borrow::Cow<'_, Hyperelastic>>, ModelError> {
+        Ok(match (&self.bilayer_elastic, &state.bilayer_reference) {
+            (None, _) => None,
+            (Some(h), None) => Some(std::borrow::Cow::Borrowed(h)),
+            (Some(h), Some(r)) => {
+                let mut h = h.clone();
+                h.set_reference(r)?;
+                Some(std::borrow::Cow::Owned(h))
+            }
+        })
+    }
+
+    /// Forces, mass solve, Stokes, tension projection, sliding: the velocities of `state`
+    /// (module documentation).
+    pub fn evaluate(&self, state: &State) -> Result<Evaluation, ModelError> {
+        let x = &state.positions;
+        let n = self.quad.n_control();
+        self.quad.check_ctrl(x)?;
+        let mass = Arc::new(MassMatrix::new(&self.quad, x)?);
+        let mut tmp = vec![Point::zeros(); n];
+        let mut f_bl = vec![Point::zeros(); n];
+        let mut energies = Energies::default();
+        let mut add = |term: &dyn MembraneEnergy, acc: &mut Vec<Point>| -> Result<f64, ModelError> {
+            let w = term.forces(x, &mut tmp)?;
+            for (a, t) in acc.iter_mut().zip(&tmp) {
+                *a += *t;
+            }
+            Ok(w)
+        };
+        if let Some(h) = self.bilayer_layer(state)? {
+            energies.bilayer_elastic = add(h.as_ref(), &mut f_bl)?;
+        }
+        if let Some(h) = &self.helfrich {
+            energies.bending = add(h, &mut f_bl)?;
+        }
+        if let Some(a) = &self.area {
+            energies.area = add(a, &mut f_bl)?;
+        }
+        let mut f_sc = vec![Point::zeros(); n];
+        if let Some(h) = &self.cytoskeleton_elastic {
+            energies.cytoskeleton_elastic = add(h, &mut f_sc)?;
+        }
+        energies.total = energies.bilayer_elastic
+            + energies.cytoskeleton_elastic
+            + energies.bending
+            + energies.area;
+        // Force densities q = M^-1 F.
+        let q_bl = mass.solve(&f_bl);
+        let q_sc = mass.solve(&f_sc);
+        let q: Vec<Point> = q_bl.iter().zip(&q_sc).map(|(a, b)| a + b).collect();
+        let op = self.stokes.operator(x, self.params.viscosity_ratio)?;
+        let v_free = op.velocity(&q, &self.flow)?.control;
+        let (v_bl, tension, tension_report) = if self.params.kind.incompressible_bilayer() {
+            let solver = TensionSolver::new(&self.quad, x, mass.clone(), self.tension_params)?;
+            let target = if self.params.area_relaxation > 0.0 {
+                Some(solver.global_area_target(self.initial_area, self.params.area_relaxation)?)
+            } else {
+                None
+            };
+            let mob = StokesMobility::new(&op);
+            let sol = solver.solve(&mob, &v_free, target.as_deref())?;
+            (sol.velocity, Some(sol.tension), Some(sol.report))
+        } else {
+            (v_free, None, None)
+        };
+        let needs_sliding = self.params.kind.is_double_layer() && self.params.sliding;
+        let sliding_op = if needs_sliding
+            || (self.params.kind == ModelKind::Vesicle
+                && self.params.vesicle_mesh == VesicleMesh::Normal)
+        {
+            Some(Sliding::new(self.quad.clone(), x, mass.clone())?)
+        } else {
+            None
+        };
+        let v_sc = if needs_sliding {
+            let s = sliding_op.as_ref().expect("built above");
+            s.cytoskeleton_velocity(&v_bl, &q_sc, self.params.friction)?
+        } else {
+            v_bl.clone()
+        };
+        let max_sliding = v_sc
+            .iter()
+            .zip(&v_bl)
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        let mesh_velocity: Vec<Point> = if self.params.kind == ModelKind::Vesicle
+            && self.params.vesicle_mesh == VesicleMesh::Normal
+        {
+            let s = sliding_op.as_ref().expect("built above");
+            let vt = s.tangential_projection(&v_bl)?;
+            v_bl.iter().zip(&vt).map(|(v, t)| v - t).collect()
+        } else {
+            v_sc.clone()
+        };
+        let mut rate: Vec<f64> = mesh_velocity.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        if let Some(r) = &state.bilayer_reference {
+            let w: Vec<Point> = v_sc.iter().zip(&v_bl).map(|(a, b)| a - b).collect();
+            let map = ReferenceMap::new(self.quad.clone(), x, mass.clone())?;
+            let dr = map.rate(r, &w)?;
+            rate.extend(dr.iter().flat_map(|p| [p.x, p.y, p.z]));
+        }
+        Ok(Evaluation {
+            rate,
+            mesh_velocity,
+            bilayer_velocity: v_bl,
+            cytoskeleton_velocity: v_sc,
+            tension,
+            tension_report,
+            energies,
+            max_sliding,
+        })
+    }
+
+    /// Local area ratio `J/J0` of the cytoskeleton (or of the single elastic layer) at the
+    /// quadrature points (flat order), if there is an elastic layer.
+    pub fn area_ratios(&self, state: &State) -> Result<Option<Vec<f64>>, ModelError> {
+        let h = self.cytoskeleton_elastic.as_ref().or(self.bilayer_elastic.as_ref());
+        Ok(match h {
+            Some(h) => Some(h.area_ratios(&state.positions)?),
+            None => None,
+        })
+    }
+}

@@ -1,0 +1,337 @@
+//! Observables of a membrane state (DESIGN.md section 3) and the regime classifier.
+//!
+//! # Orientation
+//!
+//! The tracked axis `a` is an eigenvector of the second moment of the enclosed volume about
+//! its centroid, `Sigma = int (x - c)(x - c)^T dV` ([`crate::measures::Measures`]): the one
+//! of smallest eigenvalue (the symmetry axis of an oblate discocyte, [`TrackedAxis::Short`])
+//! or of largest (the long axis of a prolate or deformed sphere, [`TrackedAxis::Long`]).
+//! Its sign is chosen continuous in time (`a_n . a_{n-1} >= 0`).
+//!
+//! - Inclination `theta` (paper's figure 8): angle in the shear plane `(x, y)` between the
+//!   projection of `a` and the velocity-gradient direction `y`, measured from `+y` towards
+//!   `+x`: `theta = atan2(a_x, a_y)`, unwrapped so that it is continuous. In the shear
+//!   `u = (Ca y, 0, 0)` (vorticity `-Ca e_z`) a rigid body rotates from `+y` to `+x`, so
+//!   tumbling makes `theta` increase through `pi`.
+//! - Orbit angle `phi = acos(a_z)`: angle between `a` and the vorticity axis `z`
+//!   (`pi/2` for an axis in the shear plane).
+//! - Inclination of the long axis to the flow direction, `atan2(l_y, l_x)` in
+//!   `(-pi/2, pi/2]` (the angle of the capsule literature, `pi/4` at small Ca).
+//! - Taylor parameter `D = (L - B)/(L + B)` from the semi-axes `a_k = sqrt(5 sigma_k / V)` of
+//!   the ellipsoid with the same volume and second moment (`L` largest, `B` smallest).
+//! - `xmax, ymax, zmax`: largest centroid-relative coordinate of the limit points of the
+//!   control vertices.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use serde::Serialize;
+use std::f64::consts::PI;
+
+use crate::measures::Measures;
+use crate::mesh::Point;
+use crate::model::Energies;
+
+/// Which principal axis to follow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackedAxis {
+    /// Smallest second moment (symmetry axis of an oblate body).
+    Short,
+    /// Largest second moment.
+    Long,
+}
+
+impl TrackedAxis {
+    /// Short axis for an oblate body (`sigma_min` further from `sigma_mid` than `sigma_max`
+    /// is), long axis otherwise (prolate body, or a sphere: spread of the eigenvalues below
+    /// 1e-6 relative).
+    pub fn for_shape(second_moment: &[[f64; 3]; 3]) -> Self {
+        let e = SymmetricEigen::new(Matrix3::from_fn(|i, j| second_moment[i][j]));
+        let mut s = [e.eigenvalues[0], e.eigenvalues[1], e.eigenvalues[2]];
+        s.sort_by(f64::total_cmp);
+        // A sphere (spread below 1e-6 relative) has no axis yet: follow the long axis that
+        // the flow will create.
+        if s[2] - s[0] > 1e-6 * s[2].abs() && s[1] - s[0] > s[2] - s[1] {
+            TrackedAxis::Short
+        } else {
+            TrackedAxis::Long
+        }
+    }
+}
+
+/// One sample of the observables.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Observables {
+    pub t: f64,
+    pub theta_over_pi: f64,
+    pub phi_over_pi: f64,
+    /// Inclination of the long axis to the flow direction `x`, over pi.
+    pub inclination_over_pi: f64,
+    #[serde(rename = "D")]
+    pub taylor: f64,
+    pub xmax: f64,
+    pub ymax: f64,
+    pub zmax: f64,
+    pub area: f64,
+    pub volume: f64,
+    pub reduced_volume: f64,
+    pub energy: f64,
+    pub energy_bending: f64,
+    pub energy_bilayer: f64,
+    pub energy_cytoskeleton: f64,
+    pub max_sliding: f64,
+    pub volume_drift: f64,
+    pub area_drift: f64,
+}
+
+/// Column names and units of [`Observables`] in CSV order.
+pub const COLUMNS: [(&str, &str); 18] = [
+    ("t", "t*"),
+    ("theta_over_pi", "1"),
+    ("phi_over_pi", "1"),
+    ("inclination_over_pi", "1"),
+    ("D", "1"),
+    ("xmax", "R"),
+    ("ymax", "R"),
+    ("zmax", "R"),
+    ("area", "R^2"),
+    ("volume", "R^3"),
+    ("reduced_volume", "1"),
+    ("energy", "mu_s R^2"),
+    ("energy_bending", "mu_s R^2"),
+    ("energy_bilayer", "mu_s R^2"),
+    ("energy_cytoskeleton", "mu_s R^2"),
+    ("max_sliding", "R/t*"),
+    ("volume_drift", "1"),
+    ("area_drift", "1"),
+];
+
+impl Observables {
+    /// Values in [`COLUMNS`] order.
+    pub fn values(&self) -> [f64; 18] {
+        [
+            self.t,
+            self.theta_over_pi,
+            self.phi_over_pi,
+            self.inclination_over_pi,
+            self.taylor,
+            self.xmax,
+            self.ymax,
+            self.zmax,
+            self.area,
+            self.volume,
+            self.reduced_volume,
+            self.energy,
+            self.energy_bending,
+            self.energy_bilayer,
+            self.energy_cytoskeleton,
+            self.max_sliding,
+            self.volume_drift,
+            self.area_drift,
+        ]
+    }
+}
+
+/// Principal axes of `Sigma`, eigenvalues ascending.
+fn principal(second_moment: &[[f64; 3]; 3]) -> ([f64; 3], [Vector3<f64>; 3]) {
+    let e = SymmetricEigen::new(Matrix3::from_fn(|i, j| second_moment[i][j]));
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b]));
+    (
+        idx.map(|k| e.eigenvalues[k]),
+        idx.map(|k| e.eigenvectors.column(k).into_owned()),
+    )
+}
+
+/// `D = (L - B)/(L + B)` with `a_k = sqrt(5 sigma_k / V)`.
+pub fn taylor_parameter(second_moment: &[[f64; 3]; 3], volume: f64) -> f64 {
+    let (s, _) = principal(second_moment);
+    let l = (5.0 * s[2].max(0.0) / volume).sqrt();
+    let b = (5.0 * s[0].max(0.0) / volume).sqrt();
+    (l - b) / (l + b)
+}
+
+/// Follows the orientation through time (sign continuity and unwrapping of `theta`).
+#[derive(Clone, Debug)]
+pub struct Observer {
+    axis: TrackedAxis,
+    previous: Option<Vector3<f64>>,
+    previous_long: Option<Vector3<f64>>,
+    theta: Option<f64>,
+    area0: f64,
+    volume0: f64,
+}
+
+impl Observer {
+    /// Tracks `axis`; drifts are measured against `area0`, `volume0`.
+    pub fn new(axis: TrackedAxis, area0: f64, volume0: f64) -> Self {
+        Self {
+            axis,
+            previous: None,
+            previous_long: None,
+            theta: None,
+            area0,
+            volume0,
+        }
+    }
+
+    /// The tracked axis.
+    pub fn axis(&self) -> TrackedAxis {
+        self.axis
+    }
+
+    /// Observables at time `t` from the measures, the limit points of the control
+    /// vertices, the energies and the largest sliding velocity.
+    pub fn sample(
+        &mut self,
+        t: f64,
+        m: &Measures,
+        limit_points: &[Point],
+        energies: &Energies,
+        max_sliding: f64,
+    ) -> Observables {
+        let (_, vecs) = principal(&m.second_moment);
+        let mut a = match self.axis {
+            TrackedAxis::Short => vecs[0],
+            TrackedAxis::Long => vecs[2],
+        };
+        if let Some(p) = self.previous {
+            if a.dot(&p) < 0.0 {
+                a = -a;
+            }
+        }
+        self.previous = Some(a);
+        let mut l = vecs[2];
+        if let Some(p) = self.previous_long {
+            if l.dot(&p) < 0.0 {
+                l = -l;
+            }
+        }
+        self.previous_long = Some(l);
+        let raw = a.x.atan2(a.y);
+        let theta = match self.theta {
+            None => raw,
+            Some(prev) => {
+                let mut th = raw;
+                while th - prev > PI {
+                    th -= 2.0 * PI;
+                }
+                while th - prev < -PI {
+                    th += 2.0 * PI;
+                }
+                th
+            }
+        };
+        self.theta = Some(theta);
+        let mut incl = l.y.atan2(l.x);
+        if incl > PI / 2.0 {
+            incl -= PI;
+        } else if incl <= -PI / 2.0 {
+            incl += PI;
+        }
+        let c = Point::new(m.centroid[0], m.centroid[1], m.centroid[2]);
+        let mut ext = [f64::NEG_INFINITY; 3];
+        for p in limit_points {
+            let d = p - c;
+            for k in 0..3 {
+                ext[k] = ext[k].max(d[k]);
+            }
+        }
+        Observables {
+            t,
+            theta_over_pi: theta / PI,
+            phi_over_pi: a.z.clamp(-1.0, 1.0).acos() / PI,
+            inclination_over_pi: incl / PI,
+            taylor: taylor_parameter(&m.second_moment, m.volume),
+            xmax: ext[0],
+            ymax: ext[1],
+            zmax: ext[2],
+            area: m.area,
+            volume: m.volume,
+            reduced_volume: m.reduced_volume,
+            energy: energies.total,
+            energy_bending: energies.bending,
+            energy_bilayer: energies.bilayer_elastic + energies.area,
+            energy_cytoskeleton: energies.cytoskeleton_elastic,
+            max_sliding,
+            volume_drift: m.volume / self.volume0 - 1.0,
+            area_drift: m.area / self.area0 - 1.0,
+        }
+    }
+}
+
+/// Dynamic regime from the inclination history.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Regime {
+    /// `theta` runs through `pi` (rotation of the whole body).
+    Tumbling,
+    /// `theta` oscillates about a mean (tank-treading with swinging) or is steady.
+    TankTreading,
+    /// Too short a history to tell.
+    Undetermined,
+}
+
+/// Result of [`classify`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Classification {
+    pub regime: Regime,
+    /// Tumbling: full turns (`theta` advancing by `2 pi`) per `t*`. Tank-treading: frequency
+    /// of the `theta` oscillation (swinging, 1/t*); 0 if no oscillation was resolved.
+    pub frequency: f64,
+    /// Mean of `theta/pi` over the analysed window.
+    pub mean_theta_over_pi: f64,
+    /// Half the peak-to-peak range of `theta/pi` over the window.
+    pub amplitude_over_pi: f64,
+}
+
+/// Classifies from samples `(t, theta/pi)` over the second half of the run (the first half
+/// is taken as transient). Tumbling if `theta` changes by more than `pi` over the window;
+/// otherwise tank-treading, with the oscillation frequency from the crossings of the mean
+/// (two per period) when at least three crossings exist.
+pub fn classify(t: &[f64], theta_over_pi: &[f64]) -> Classification {
+    let n = t.len().min(theta_over_pi.len());
+    if n < 8 {
+        return Classification {
+            regime: Regime::Undetermined,
+            frequency: f64::NAN,
+            mean_theta_over_pi: f64::NAN,
+            amplitude_over_pi: f64::NAN,
+        };
+    }
+    let start = n / 2;
+    let (tw, th) = (&t[start..n], &theta_over_pi[start..n]);
+    let dt = tw[tw.len() - 1] - tw[0];
+    let mean = th.iter().sum::<f64>() / th.len() as f64;
+    let (lo, hi) = th
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let change = th[th.len() - 1] - th[0];
+    if change.abs() > 1.0 {
+        return Classification {
+            regime: Regime::Tumbling,
+            frequency: change.abs() / 2.0 / dt,
+            mean_theta_over_pi: mean,
+            amplitude_over_pi: 0.5 * (hi - lo),
+        };
+    }
+    let mut crossings = Vec::new();
+    for k in 1..th.len() {
+        let (a, b) = (th[k - 1] - mean, th[k] - mean);
+        if a == 0.0 || a * b < 0.0 {
+            let s = if a == b { 0.0 } else { a / (a - b) };
+            crossings.push(tw[k - 1] + s * (tw[k] - tw[k - 1]));
+        }
+    }
+    let frequency = if crossings.len() >= 3 {
+        let span = crossings[crossings.len() - 1] - crossings[0];
+        0.5 * (crossings.len() - 1) as f64 / span
+    } else {
+        0.0
+    };
+    Classification {
+        regime: Regime::TankTreading,
+        frequency,
+        mean_theta_over_pi: mean,
+        amplitude_over_pi: 0.5 * (hi - lo),
+    }
+}

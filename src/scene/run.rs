@@ -1,0 +1,251 @@
+//! The scene runner: builds shape and model, integrates, samples the observables and writes
+//! `timeseries.csv`, `summary.json` and `snapshot_NNN.vtu` into the output directory.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::time::Instant;
+
+use serde::Serialize;
+use serde_json::json;
+
+use super::{Resolved, SceneError};
+use crate::io::vtu::{write_vtu, TriangleSurface};
+use crate::measures::Measures;
+use crate::membrane::incompressibility::nodal_areas;
+use crate::mesh::Point;
+use crate::model::{Evaluation, Model, State};
+use crate::observe::{classify, Classification, Observables, Observer, TrackedAxis, COLUMNS};
+use crate::sample::sample;
+use crate::sim::{integrate, Checkpoint, StepStats};
+use crate::stokes::StokesParams;
+use crate::surface::LoopSurface;
+use crate::tabulate::{QuadratureParams, Tabulation};
+
+/// What a finished (or failed) run reports.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    pub steps: StepStats,
+    pub wall_s: f64,
+    /// Largest `|V/V0 - 1|` over the samples.
+    pub volume_drift: f64,
+    /// Largest `|A/A0 - 1|` over the samples.
+    pub area_drift: f64,
+    pub final_observables: Option<Observables>,
+    pub classification: Classification,
+    pub samples: Vec<Observables>,
+    /// Wall seconds per accepted step.
+    pub seconds_per_step: f64,
+    pub tracked_axis: TrackedAxis,
+    /// The error that stopped the run, if any.
+    pub error: Option<String>,
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SceneError + '_ {
+    move |source| SceneError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn to_arr(p: &[Point]) -> Vec<[f64; 3]> {
+    p.iter().map(|p| [p.x, p.y, p.z]).collect()
+}
+
+/// Writes one VTU snapshot: positions, normals, velocity of each layer, tension (vesicle
+/// bilayers), local relative area change of the elastic layer (nodal areas `A_j/A_j^ref - 1`,
+/// `A_j = int N_j dS`), sampled on the limit surface refined `refine` times.
+#[allow(clippy::too_many_arguments)]
+fn write_snapshot(
+    path: &Path,
+    surface: &LoopSurface,
+    model: &Model,
+    state: &State,
+    ev: &Evaluation,
+    reference_areas: &[f64],
+    refine: usize,
+    time: f64,
+) -> Result<(), SceneError> {
+    let s = sample(surface, &state.positions, refine);
+    let v_bl = sample(surface, &ev.bilayer_velocity, refine).points;
+    let v_sc = sample(surface, &ev.cytoskeleton_velocity, refine).points;
+    let scalar = |vals: &[f64]| -> Vec<f64> {
+        let pts: Vec<Point> = vals.iter().map(|&v| Point::new(v, 0.0, 0.0)).collect();
+        sample(surface, &pts, refine).points.iter().map(|p| p.x).collect()
+    };
+    let areas = nodal_areas(model.quadrature(), &state.positions).map_err(crate::model::ModelError::from)?;
+    let change: Vec<f64> = areas
+        .iter()
+        .zip(reference_areas)
+        .map(|(a, a0)| a / a0 - 1.0)
+        .collect();
+    let change = scalar(&change);
+    let tension = ev.tension.as_deref().map(scalar);
+    let points = to_arr(&s.points);
+    let normals = to_arr(&s.normals);
+    let vb = to_arr(&v_bl);
+    let vs = to_arr(&v_sc);
+    let mut surf = TriangleSurface::new(&points, &s.triangles)
+        .with_point_vectors("normal", &normals)
+        .with_point_vectors("velocity_bilayer", &vb)
+        .with_point_vectors("velocity_cytoskeleton", &vs)
+        .with_point_scalars("mean_curvature", &s.mean_curvature)
+        .with_point_scalars("area_change", &change)
+        .with_field_scalar("time", time);
+    if let Some(t) = &tension {
+        surf = surf.with_point_scalars("tension", t);
+    }
+    let file = File::create(path).map_err(io_err(path))?;
+    write_vtu(&surf, BufWriter::new(file))?;
+    Ok(())
+}
+
+/// Runs a resolved scene, writing into `out` (created if missing). `log` receives one plain
+/// line per output sample. On a failed run the time series so far and a summary with the
+/// error are written before the error is returned.
+pub fn run(
+    scene: &Resolved,
+    out: &Path,
+    log: &mut dyn FnMut(&str),
+) -> Result<RunSummary, SceneError> {
+    std::fs::create_dir_all(out).map_err(io_err(out))?;
+    let wall = Instant::now();
+    let shape = scene.shape.build().map_err(crate::model::ModelError::from)?;
+    let model = Model::new(
+        scene.model,
+        scene.flow,
+        &shape.surface,
+        &scene.shape,
+        &shape.control,
+        StokesParams::default(),
+    )?;
+    let state = model.initial_state(&shape.control);
+    let tab = Tabulation::new(&shape.surface, QuadratureParams::default())
+        .map_err(|e| SceneError::Model(crate::model::ModelError::Membrane(e.into())))?;
+    let m0 = Measures::compute(&tab, &shape.control);
+    let tracked = TrackedAxis::for_shape(&m0.second_moment);
+    let mut observer = Observer::new(tracked, m0.area, m0.volume);
+    let reference_areas = nodal_areas(model.quadrature(), model.reference()).map_err(crate::model::ModelError::from)?;
+
+    let csv_path = out.join("timeseries.csv");
+    let mut csv = BufWriter::new(File::create(&csv_path).map_err(io_err(&csv_path))?);
+    let header: Vec<String> = COLUMNS.iter().map(|(n, u)| format!("{n} [{u}]")).collect();
+    writeln!(csv, "{}", header.join(",")).map_err(io_err(&csv_path))?;
+
+    // Output times: every multiple of `every` and the snapshots.
+    let n_samples = (scene.end / scene.every + 1e-9).floor() as usize;
+    let mut times: Vec<f64> = (1..=n_samples).map(|k| k as f64 * scene.every).collect();
+    times.extend(scene.snapshots.iter().copied());
+    times.sort_by(f64::total_cmp);
+    times.dedup_by(|a, b| (*a - *b).abs() < 1e-9 * scene.end);
+    let is_sample = |t: f64| {
+        let k = (t / scene.every).round();
+        (t - k * scene.every).abs() < 1e-9 * scene.end.max(1.0) || (t - scene.end).abs() < 1e-12
+    };
+    let mut samples: Vec<Observables> = Vec::new();
+    let mut snap_index = 0usize;
+    let mut failure: Option<SceneError> = None;
+    let surface = shape.surface.clone();
+    let result = integrate(
+        &model,
+        state,
+        0.0,
+        scene.end,
+        &times,
+        &scene.steps,
+        |cp: &Checkpoint| {
+            let t = cp.time;
+            if is_sample(t) || t == 0.0 {
+                let m = Measures::compute(&tab, &cp.state.positions);
+                let lp = surface.limit().positions(&cp.state.positions);
+                let o = observer.sample(t, &m, &lp, &cp.evaluation.energies, cp.evaluation.max_sliding);
+                let row: Vec<String> = o.values().iter().map(|v| format!("{v:.10e}")).collect();
+                if let Err(e) = writeln!(csv, "{}", row.join(",")).and_then(|_| csv.flush()) {
+                    failure = Some(io_err(&csv_path)(e));
+                    return false;
+                }
+                log(&format!(
+                    "t* = {t:.4}  steps {} (+{} rejected)  h = {:.3e}  D = {:.4}  theta/pi = {:.4}  dV/V = {:.2e}  dA/A = {:.2e}  E = {:.5e}",
+                    cp.stats.accepted,
+                    cp.stats.rejected,
+                    cp.stats.last_step,
+                    o.taylor,
+                    o.theta_over_pi,
+                    o.volume_drift,
+                    o.area_drift,
+                    o.energy
+                ));
+                samples.push(o);
+            }
+            while snap_index < scene.snapshots.len()
+                && scene.snapshots[snap_index] <= t + 1e-9 * scene.end.max(1.0)
+            {
+                let p = out.join(format!("snapshot_{snap_index:03}.vtu"));
+                if let Err(e) = write_snapshot(
+                    &p,
+                    &surface,
+                    &model,
+                    cp.state,
+                    cp.evaluation,
+                    &reference_areas,
+                    scene.refine,
+                    t,
+                ) {
+                    failure = Some(e);
+                    return false;
+                }
+                snap_index += 1;
+            }
+            true
+        },
+    );
+    let wall_s = wall.elapsed().as_secs_f64();
+    let (stats, error) = match &result {
+        Ok((_, s)) => (*s, failure.as_ref().map(|e| e.to_string())),
+        Err(e) => (StepStats::default(), Some(e.to_string())),
+    };
+    let ts: Vec<f64> = samples.iter().map(|o| o.t).collect();
+    let th: Vec<f64> = samples.iter().map(|o| o.theta_over_pi).collect();
+    let classification = classify(&ts, &th);
+    let volume_drift = samples.iter().map(|o| o.volume_drift.abs()).fold(0.0, f64::max);
+    let area_drift = samples.iter().map(|o| o.area_drift.abs()).fold(0.0, f64::max);
+    let summary = RunSummary {
+        steps: stats,
+        wall_s,
+        volume_drift,
+        area_drift,
+        final_observables: samples.last().copied(),
+        classification,
+        seconds_per_step: if stats.accepted > 0 {
+            wall_s / stats.accepted as f64
+        } else {
+            f64::NAN
+        },
+        tracked_axis: tracked,
+        error,
+        samples: Vec::new(),
+    };
+    let json_path = out.join("summary.json");
+    let doc = json!({
+        "parameters": scene,
+        "final": summary.final_observables,
+        "regime": summary.classification.regime,
+        "frequency": summary.classification.frequency,
+        "classification": summary.classification,
+        "steps": summary.steps,
+        "wall_s": wall_s,
+        "seconds_per_step": summary.seconds_per_step,
+        "volume_drift": volume_drift,
+        "area_drift": area_drift,
+        "tracked_axis": tracked,
+        "control_points": shape.surface.n_control_points(),
+        "error": summary.error,
+    });
+    let f = File::create(&json_path).map_err(io_err(&json_path))?;
+    serde_json::to_writer_pretty(BufWriter::new(f), &doc)?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    result?;
+    Ok(RunSummary { samples, ..summary })
+}

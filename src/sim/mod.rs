@@ -1,0 +1,425 @@
+//! Time integration of `dy/dt = F(y)`, `y = [X | R]` ([`crate::model::State::flatten`]),
+//! with the embedded Bogacki-Shampine 3(2) pair and step-size control.
+//!
+//! # Scheme
+//!
+//! ```text
+//! k1 = F(y_n)                    (= k4 of the previous accepted step: FSAL)
+//! k2 = F(y_n + h/2 k1)
+//! k3 = F(y_n + 3h/4 k2)
+//! y_{n+1} = y_n + h (2/9 k1 + 1/3 k2 + 4/9 k3)          (order 3, propagated)
+//! k4 = F(y_{n+1})
+//! e = h (-5/72 k1 + 1/12 k2 + 1/9 k3 - 1/8 k4)          (y3 - y2, order-2 error estimate)
+//! ```
+//!
+//! Error norm `err = max_i |e_i| / tolerance` (absolute, in units of `R`, over all position
+//! and reference-map coordinates). Accepted if `err <= 1`; next step
+//! `h <- h min(4, max(0.2, 0.9 err^(-1/3)))`, then capped by `max_step`, by the CFL-like
+//! displacement cap `h <= cfl * l_min / max_i |dX_i/dt|` (`l_min` the shortest control-mesh
+//! edge: no control point moves more than a fraction `cfl` of it per step), and clipped to
+//! land exactly on output times. An explicit scheme is stable only for
+//! `h <~ eta l^3 / k_b` (bending) and `h <~ eta l / G_s` (elasticity); the error control
+//! finds that limit by rejection, so in slow flows the step is bound by the membrane
+//! stiffness, not by the flow (a semi-implicit scheme is the open item, `docs/design.md`).
+//!
+//! # Failure
+//!
+//! A run stops with [`SimError::Diverged`] naming time, step and quantity when a velocity
+//! or position is not finite, when `|V/V0 - 1|` or `|A/A0 - 1|` exceeds its limit, or with
+//! [`SimError::StepTooSmall`] when the controller asks for a step below `min_step`.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::mesh::Point;
+use crate::model::{Evaluation, Model, ModelError, State};
+
+/// Step-control parameters (dimensionless time `t*`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepParams {
+    /// First trial step. Default 1e-3.
+    pub initial_step: f64,
+    /// Largest step. Default 0.1.
+    pub max_step: f64,
+    /// Smallest step before giving up. Default 1e-9.
+    pub min_step: f64,
+    /// Absolute local error tolerance on coordinates (in `R`). Default 1e-4.
+    pub tolerance: f64,
+    /// Largest displacement per step as a fraction of the shortest control edge. Default 0.25.
+    pub cfl: f64,
+    /// Largest `|V/V0 - 1|` before the run is declared diverged. Default 0.05.
+    pub max_volume_drift: f64,
+    /// Largest `|A/A0 - 1|` before the run is declared diverged. Default 0.2.
+    pub max_area_drift: f64,
+    /// Largest number of steps (accepted + rejected). Default 1_000_000.
+    pub max_steps: usize,
+}
+
+impl Default for StepParams {
+    fn default() -> Self {
+        Self {
+            initial_step: 1e-3,
+            max_step: 0.1,
+            min_step: 1e-9,
+            tolerance: 1e-4,
+            cfl: 0.25,
+            max_volume_drift: 0.05,
+            max_area_drift: 0.2,
+            max_steps: 1_000_000,
+        }
+    }
+}
+
+impl StepParams {
+    /// Range checks, naming the key.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let check = |name: &'static str, v: f64, ok: bool, allowed: &'static str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(SimError::InvalidParameter {
+                    name,
+                    value: v,
+                    allowed,
+                })
+            }
+        };
+        let p = |v: f64| v.is_finite() && v > 0.0;
+        check("initial_step", self.initial_step, p(self.initial_step), "0 < value < inf")?;
+        check("max_step", self.max_step, p(self.max_step), "0 < value < inf")?;
+        check(
+            "min_step",
+            self.min_step,
+            p(self.min_step) && self.min_step <= self.initial_step.min(self.max_step),
+            "0 < value <= min(initial_step, max_step)",
+        )?;
+        check("tolerance", self.tolerance, p(self.tolerance), "0 < value < inf")?;
+        check("cfl", self.cfl, p(self.cfl), "0 < value < inf")?;
+        check(
+            "max_volume_drift",
+            self.max_volume_drift,
+            p(self.max_volume_drift),
+            "0 < value < inf",
+        )?;
+        check(
+            "max_area_drift",
+            self.max_area_drift,
+            p(self.max_area_drift),
+            "0 < value < inf",
+        )?;
+        check(
+            "max_steps",
+            self.max_steps as f64,
+            self.max_steps > 0,
+            "1 <= value",
+        )
+    }
+}
+
+/// Why a run stopped.
+#[derive(Debug, Error)]
+pub enum SimError {
+    #[error("time parameter {name} = {value} is out of range (allowed {allowed})")]
+    InvalidParameter {
+        name: &'static str,
+        value: f64,
+        allowed: &'static str,
+    },
+    #[error("run diverged at t* = {time:.6} (step {step}): {quantity} = {value:e} (limit {limit:e})")]
+    Diverged {
+        time: f64,
+        step: usize,
+        quantity: &'static str,
+        value: f64,
+        limit: f64,
+    },
+    #[error("step size {step_size:e} below min_step {min_step:e} at t* = {time:.6} (step {step}, error ratio {error:e}): the problem is too stiff for the explicit scheme at this tolerance")]
+    StepTooSmall {
+        time: f64,
+        step: usize,
+        step_size: f64,
+        min_step: f64,
+        error: f64,
+    },
+    #[error("step budget max_steps = {max_steps} exhausted at t* = {time:.6}")]
+    TooManySteps { max_steps: usize, time: f64 },
+    #[error("model evaluation failed at t* = {time:.6} (step {step}): {source}")]
+    Model {
+        time: f64,
+        step: usize,
+        #[source]
+        source: ModelError,
+    },
+}
+
+/// Counters of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StepStats {
+    pub accepted: usize,
+    pub rejected: usize,
+    /// Right-hand-side evaluations.
+    pub evaluations: usize,
+    /// Last accepted step size.
+    pub last_step: f64,
+    /// Smallest and largest accepted step sizes.
+    pub smallest_step: f64,
+    pub largest_step: f64,
+}
+
+/// What the observer sees at an output time: the state and its evaluation.
+pub struct Checkpoint<'a> {
+    pub time: f64,
+    pub state: &'a State,
+    pub evaluation: &'a Evaluation,
+    pub stats: &'a StepStats,
+}
+
+/// Integrates `model` from `state` over `[t0, t_end]`, calling `observe` at `t0`, at every
+/// time in `outputs` (sorted, within `(t0, t_end]`) and at `t_end`. The observer returns
+/// `false` to stop early. Volume and area drift are checked at every accepted step against
+/// `volume0`/`area0` (the values at `t0`).
+pub fn integrate(
+    model: &Model,
+    state: State,
+    t0: f64,
+    t_end: f64,
+    outputs: &[f64],
+    params: &StepParams,
+    mut observe: impl FnMut(&Checkpoint) -> bool,
+) -> Result<(State, StepStats), SimError> {
+    params.validate()?;
+    let quad = model.quadrature().clone();
+    let measure = |x: &[Point]| -> Result<(f64, f64), ModelError> {
+        let a = crate::membrane::area::area(&quad, x, None)?;
+        let v = crate::membrane::area::volume(&quad, x, None)?;
+        Ok((a, v))
+    };
+    let mut stats = StepStats {
+        smallest_step: f64::INFINITY,
+        ..StepStats::default()
+    };
+    let wrap = |time: f64, step: usize| move |source: ModelError| SimError::Model { time, step, source };
+    let (area0, volume0) = measure(&state.positions).map_err(wrap(t0, 0))?;
+    let mut y = state.flatten();
+    let mut st = state;
+    let mut ev = model.evaluate(&st).map_err(wrap(t0, 0))?;
+    stats.evaluations += 1;
+    if !observe(&Checkpoint {
+        time: t0,
+        state: &st,
+        evaluation: &ev,
+        stats: &stats,
+    }) {
+        return Ok((st, stats));
+    }
+    let mut targets: Vec<f64> = outputs
+        .iter()
+        .copied()
+        .filter(|&t| t > t0 && t < t_end)
+        .collect();
+    targets.push(t_end);
+    let mut next_target = 0usize;
+    let mut t = t0;
+    let mut h = params.initial_step.min(params.max_step);
+    let n_pos = 3 * st.positions.len();
+    let mut l_min = model.shortest_edge(&st.positions);
+    let mut steps = 0usize;
+    while next_target < targets.len() {
+        if steps >= params.max_steps {
+            return Err(SimError::TooManySteps {
+                max_steps: params.max_steps,
+                time: t,
+            });
+        }
+        steps += 1;
+        let step_no = stats.accepted + 1;
+        // Caps.
+        let vmax = ev.mesh_velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        if !vmax.is_finite() {
+            return Err(SimError::Diverged {
+                time: t,
+                step: step_no,
+                quantity: "max |dX/dt|",
+                value: vmax,
+                limit: f64::INFINITY,
+            });
+        }
+        if vmax > 0.0 {
+            h = h.min(params.cfl * l_min / vmax);
+        }
+        h = h.min(params.max_step);
+        let target = targets[next_target];
+        let mut hits = false;
+        if t + h >= target - 1e-12 * target.abs().max(1.0) {
+            h = target - t;
+            hits = true;
+        } else if t + 2.0 * h > target {
+            // Avoid a sliver step before the output time.
+            h = 0.5 * (target - t);
+        }
+        if h < params.min_step {
+            return Err(SimError::StepTooSmall {
+                time: t,
+                step: step_no,
+                step_size: h,
+                min_step: params.min_step,
+                error: f64::NAN,
+            });
+        }
+        let k1 = &ev.rate;
+        let axpy = |base: &[f64], terms: &[(f64, &[f64])]| -> Vec<f64> {
+            let mut out = base.to_vec();
+            for (c, k) in terms {
+                for (o, v) in out.iter_mut().zip(k.iter()) {
+                    *o += c * v;
+                }
+            }
+            out
+        };
+        let eval = |yv: &[f64], time: f64| -> Result<Evaluation, SimError> {
+            let s = model.unflatten(yv).map_err(wrap(time, step_no))?;
+            model.evaluate(&s).map_err(wrap(time, step_no))
+        };
+        let y2 = axpy(&y, &[(0.5 * h, k1)]);
+        let e2 = match eval(&y2, t + 0.5 * h) {
+            Ok(e) => e,
+            Err(e) if h > params.min_step * 4.0 && is_geometric(&e) => {
+                // A degenerate trial geometry: treat as a rejected step.
+                stats.rejected += 1;
+                stats.evaluations += 1;
+                h *= 0.25;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let k2 = &e2.rate;
+        let y3 = axpy(&y, &[(0.75 * h, k2)]);
+        let e3 = match eval(&y3, t + 0.75 * h) {
+            Ok(e) => e,
+            Err(e) if h > params.min_step * 4.0 && is_geometric(&e) => {
+                stats.rejected += 1;
+                stats.evaluations += 2;
+                h *= 0.25;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let k3 = &e3.rate;
+        let y_new = axpy(
+            &y,
+            &[(2.0 / 9.0 * h, k1), (1.0 / 3.0 * h, k2), (4.0 / 9.0 * h, k3)],
+        );
+        if let Some(i) = y_new.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::Diverged {
+                time: t + h,
+                step: step_no,
+                quantity: if i < n_pos { "control-point position" } else { "bilayer reference map" },
+                value: y_new[i],
+                limit: f64::INFINITY,
+            });
+        }
+        let e4 = match eval(&y_new, t + h) {
+            Ok(e) => e,
+            Err(e) if h > params.min_step * 4.0 && is_geometric(&e) => {
+                stats.rejected += 1;
+                stats.evaluations += 3;
+                h *= 0.25;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        stats.evaluations += 3;
+        let k4 = &e4.rate;
+        let mut err = 0.0f64;
+        for i in 0..y.len() {
+            let e = h
+                * (-5.0 / 72.0 * k1[i] + 1.0 / 12.0 * k2[i] + 1.0 / 9.0 * k3[i]
+                    - 1.0 / 8.0 * k4[i]);
+            err = err.max(e.abs());
+        }
+        let ratio = err / params.tolerance;
+        let factor = if ratio > 0.0 {
+            (0.9 * ratio.powf(-1.0 / 3.0)).clamp(0.2, 4.0)
+        } else {
+            4.0
+        };
+        if !(ratio <= 1.0) {
+            stats.rejected += 1;
+            let h_new = h * factor.min(0.9);
+            if h_new < params.min_step {
+                return Err(SimError::StepTooSmall {
+                    time: t,
+                    step: step_no,
+                    step_size: h_new,
+                    min_step: params.min_step,
+                    error: ratio,
+                });
+            }
+            h = h_new;
+            continue;
+        }
+        // Accept.
+        t = if hits { target } else { t + h };
+        stats.accepted += 1;
+        stats.last_step = h;
+        stats.smallest_step = stats.smallest_step.min(h);
+        stats.largest_step = stats.largest_step.max(h);
+        y = y_new;
+        st = model.unflatten(&y).map_err(wrap(t, step_no))?;
+        ev = e4;
+        l_min = model.shortest_edge(&st.positions);
+        let (a, v) = measure(&st.positions).map_err(wrap(t, step_no))?;
+        let dv = v / volume0 - 1.0;
+        if dv.abs() > params.max_volume_drift || !dv.is_finite() {
+            return Err(SimError::Diverged {
+                time: t,
+                step: step_no,
+                quantity: "volume drift |V/V0 - 1|",
+                value: dv.abs(),
+                limit: params.max_volume_drift,
+            });
+        }
+        let da = a / area0 - 1.0;
+        if da.abs() > params.max_area_drift || !da.is_finite() {
+            return Err(SimError::Diverged {
+                time: t,
+                step: step_no,
+                quantity: "area drift |A/A0 - 1|",
+                value: da.abs(),
+                limit: params.max_area_drift,
+            });
+        }
+        let proposed = h * factor;
+        if hits {
+            next_target += 1;
+            if !observe(&Checkpoint {
+                time: t,
+                state: &st,
+                evaluation: &ev,
+                stats: &stats,
+            }) {
+                break;
+            }
+            // Do not let a clipped step shrink the next one.
+            h = proposed.max(stats.largest_step.min(params.max_step) * 0.5);
+        } else {
+            h = proposed;
+        }
+    }
+    Ok((st, stats))
+}
+
+/// Whether a model failure is a degenerate trial geometry (retry with a smaller step)
+/// rather than a defect of the model.
+fn is_geometric(e: &SimError) -> bool {
+    use crate::membrane::MembraneError as M;
+    matches!(
+        e,
+        SimError::Model {
+            source: ModelError::Membrane(M::DegenerateSurface { .. })
+                | ModelError::Membrane(M::NonFiniteDensity { .. })
+                | ModelError::Stokes(crate::stokes::StokesError::NonFinite { .. }),
+            ..
+        }
+    )
+}
