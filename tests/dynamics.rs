@@ -49,3 +49,308 @@ fn observables_of_an_affinely_sheared_sphere() {
     assert!((o.taylor - d_exact).abs() < 1e-3 * d_exact);
     assert!((taylor_parameter(&m.second_moment, m.volume) - o.taylor).abs() < 1e-15);
 }
+
+use rbcflow::model::{LayerParams, Model, ModelKind, ModelParams, ReferenceKind};
+use rbcflow::membrane::HyperelasticLaw;
+use rbcflow::scene::{Scene, SceneError};
+use rbcflow::sim::{integrate, SimError, StepParams};
+use rbcflow::stokes::{BackgroundFlow, StokesParams};
+
+/// At rest, a neo-Hookean capsule with bending, stretched from its spherical reference by
+/// `x' = (1.15 x, y/sqrt(1.15), z)` (volume preserving), relaxes: the elastic energy decreases
+/// at every sample (the Stokes mobility is dissipative, `dW/dt = -int f.v dS <= 0`), and the
+/// volume is conserved within the drift reported by the run.
+#[test]
+fn capsule_at_rest_relaxes_with_decreasing_energy() {
+    let spec = ShapeSpec {
+        kind: ShapeKind::Sphere,
+        axis: Axis::Z,
+        level: 2,
+    };
+    let shape = spec.build().unwrap();
+    let mut params = ModelParams::paper(ModelKind::Capsule);
+    params.bilayer = LayerParams {
+        law: Some(HyperelasticLaw::NeoHookean { shear_modulus: 1.0 }),
+        bending: 5e-3,
+        spontaneous_curvature: 0.0,
+        area_modulus: 0.0,
+    };
+    params.reference = ReferenceKind::Initial;
+    let model = Model::new(
+        params,
+        BackgroundFlow::None,
+        &shape.surface,
+        &spec,
+        &shape.control,
+        StokesParams::default(),
+    )
+    .unwrap();
+    let s = 1.15f64;
+    let perturbed: Vec<Point> = shape
+        .control
+        .iter()
+        .map(|p| Point::new(s * p.x, p.y / s.sqrt(), p.z))
+        .collect();
+    let quad = model.quadrature().clone();
+    let v0 = rbcflow::membrane::area::volume(&quad, &perturbed, None).unwrap();
+    let outputs: Vec<f64> = (1..=16).map(|k| 0.25 * k as f64).collect();
+    let mut energies = Vec::new();
+    let mut drifts = Vec::new();
+    let (_, stats) = integrate(
+        &model,
+        model.initial_state(&perturbed),
+        0.0,
+        4.0,
+        &outputs,
+        &StepParams::default(),
+        |cp| {
+            energies.push(cp.evaluation.energies.total);
+            let v = rbcflow::membrane::area::volume(&quad, &cp.state.positions, None).unwrap();
+            drifts.push((v / v0 - 1.0).abs());
+            true
+        },
+    )
+    .unwrap();
+    println!(
+        "capsule at rest: E(0) = {:.6e}, E(4) = {:.6e} (ratio {:.4}), {} steps (+{} rejected), max |dV/V| = {:.2e}",
+        energies[0],
+        energies[energies.len() - 1],
+        energies[energies.len() - 1] / energies[0],
+        stats.accepted,
+        stats.rejected,
+        drifts.iter().cloned().fold(0.0, f64::max)
+    );
+    assert_eq!(energies.len(), 17);
+    for k in 1..energies.len() {
+        assert!(
+            energies[k] < energies[k - 1],
+            "energy rose between samples {} and {k}: {:e} -> {:e}",
+            k - 1,
+            energies[k - 1],
+            energies[k]
+        );
+    }
+    assert!(energies[16] < 0.5 * energies[0]);
+    assert!(drifts.iter().all(|d| *d < 1e-4), "volume drift {drifts:?}");
+}
+
+fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("rbcflow-dynamics-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// An initially spherical neo-Hookean capsule (lambda = 1, no bending) in simple shear at
+/// Ca = 0.05, level 2, run through the scene runner. Small-deformation theory (Barthes-Biesel
+/// & Rallison 1981): D = (25/12) Ca = 0.1042, long axis at pi/4 from the flow direction as
+/// Ca -> 0. The relaxation time is about 4.5 t*, so t* = 30 is steady to about 1e-3 of D.
+/// Accepted: 8 % (level-2 discretisation plus the O(Ca^2) correction); both numbers printed.
+#[test]
+fn neo_hookean_capsule_in_weak_shear_matches_small_deformation_theory() {
+    let ca = 0.05;
+    let text = format!(
+        r#"
+[shape]
+kind = "sphere"
+level = 2
+[model]
+kind = "capsule"
+law = "neo-hookean"
+shear_modulus = 1.0
+bending = 0.0
+area_modulus = 0.0
+[flow]
+kind = "shear"
+rate = {ca}
+viscosity_ratio = 1.0
+[time]
+end = 30.0
+max_step = 0.25
+[output]
+every = 1.0
+snapshots = [30.0]
+"#
+    );
+    let resolved = Scene::from_toml(&text).unwrap().resolve().unwrap();
+    let out = temp_dir("nh-shear");
+    let summary = rbcflow::scene::run(&resolved, &out, &mut |_| {}).unwrap();
+    let n = summary.samples.len();
+    assert_eq!(n, 31);
+    let d: Vec<f64> = summary.samples.iter().map(|o| o.taylor).collect();
+    let theory = 25.0 / 12.0 * ca;
+    let last = d[n - 1];
+    println!(
+        "neo-Hookean capsule, Ca = {ca}, level 2: D(25) = {:.5}, D(28) = {:.5}, D(30) = {last:.5}; theory (25/12) Ca = {theory:.5}; deviation {:+.2} %; inclination {:.4} pi (theory 0.25 pi at Ca -> 0); {} steps, {:.3} s/step, max |dV/V| = {:.2e}, max |dA/A| = {:.2e}",
+        d[n - 6],
+        d[n - 3],
+        100.0 * (last / theory - 1.0),
+        summary.samples[n - 1].inclination_over_pi,
+        summary.steps.accepted,
+        summary.seconds_per_step,
+        summary.volume_drift,
+        summary.area_drift
+    );
+    // Steady: the last five samples agree to 1 %.
+    assert!((d[n - 6] - last).abs() < 0.01 * last, "not steady: {d:?}");
+    assert!((last / theory - 1.0).abs() < 0.08);
+    // The long axis lies in the extensional quadrant, rotated towards the flow.
+    let incl = summary.samples[n - 1].inclination_over_pi;
+    assert!(incl > 0.15 && incl < 0.25, "inclination {incl} pi");
+    assert_eq!(summary.classification.regime, Regime::TankTreading);
+    // Files.
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    for col in [
+        "t [t*]", "theta_over_pi [1]", "phi_over_pi [1]", "D [1]", "xmax [R]", "ymax [R]",
+        "zmax [R]", "area [R^2]", "volume [R^3]", "energy [mu_s R^2]", "energy_bending [mu_s R^2]",
+    ] {
+        assert!(header.split(',').any(|c| c == col), "column {col} missing in {header}");
+    }
+    assert_eq!(csv.lines().count(), 32);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for key in ["final", "regime", "frequency", "steps", "wall_s", "volume_drift", "area_drift"] {
+        assert!(json.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert_eq!(json["regime"], "tank-treading");
+    assert!((json["final"]["D"].as_f64().unwrap() - last).abs() < 1e-12);
+    let vtu = std::fs::read_to_string(out.join("snapshot_000.vtu")).unwrap();
+    assert!(vtu.contains("velocity_bilayer") && vtu.contains("area_change"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+const BASE: &str = r#"
+[shape]
+kind = "biconcave"
+axis = "y"
+level = 1
+[model]
+kind = "capsule"
+[flow]
+kind = "shear"
+rate = 0.1
+[time]
+end = 1.0
+"#;
+
+fn scene_error(text: &str) -> String {
+    match Scene::from_toml(text).and_then(|s| s.resolve()) {
+        Ok(_) => panic!("scene accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn scene_rejects_unknown_keys_naming_them() {
+    assert!(Scene::from_toml(BASE).unwrap().resolve().is_ok());
+    let e = scene_error(&BASE.replace("[flow]", "[flow]\nviscosity = 2.0"));
+    assert!(e.contains("viscosity"), "{e}");
+    let e = scene_error(&BASE.replace("kind = \"capsule\"", "kind = \"capsule\"\nshear_modulos = 1.0"));
+    assert!(e.contains("shear_modulos"), "{e}");
+    let e = scene_error(&format!("{BASE}\n[outputs]\nevery = 0.1\n"));
+    assert!(e.contains("outputs"), "{e}");
+    let e = scene_error(
+        &BASE.replace("kind = \"capsule\"", "kind = \"capsule-capsule\"\n[model.cytoskeleton]\nbend = 1.0"),
+    );
+    assert!(e.contains("bend"), "{e}");
+}
+
+#[test]
+fn scene_rejects_out_of_range_values_naming_key_value_and_range() {
+    let cases: [(&str, &str, &str, &str); 6] = [
+        ("level = 1", "level = 9", "shape.level", "9"),
+        ("rate = 0.1", "rate = 1e9", "flow.rate", "1000000000"),
+        ("end = 1.0", "end = -1.0", "time.end", "-1"),
+        ("kind = \"capsule\"", "kind = \"capsule\"\nshear_modulus = -2.0", "model.shear_modulus", "-2"),
+        ("kind = \"shear\"", "kind = \"couette\"", "flow.kind", "couette"),
+        ("kind = \"capsule\"", "kind = \"capsule\"\ndilatation = -1.0", "model.dilatation", "-1"),
+    ];
+    for (from, to, key, value) in cases {
+        let e = scene_error(&BASE.replacen(from, to, 1));
+        assert!(e.contains(key) && e.contains(value) && e.contains("allowed"), "{e}");
+    }
+    let e = scene_error(&BASE.replace("[flow]", "[flow]\nviscosity_ratio = 0.0"));
+    assert!(e.contains("flow.viscosity_ratio") && e.contains("allowed"), "{e}");
+    // A sliding key on a single-layer model, a fluid bilayer given a law.
+    let e = scene_error(&BASE.replace("kind = \"capsule\"", "kind = \"capsule\"\nsliding = true"));
+    assert!(e.contains("model.sliding"), "{e}");
+    let e = scene_error(&BASE.replace("kind = \"capsule\"", "kind = \"vesicle\"\nshear_modulus = 1.0"));
+    assert!(e.contains("model.shear_modulus"), "{e}");
+}
+
+/// Defaults are the paper's Table 1 in the units of DESIGN.md, and the friction default is
+/// recorded as a note.
+#[test]
+fn scene_defaults_are_table_1() {
+    let r = Scene::from_toml(&BASE.replace("\"capsule\"", "\"capsule-capsule\""))
+        .unwrap()
+        .resolve()
+        .unwrap();
+    let bl = r.model.bilayer;
+    assert_eq!(
+        bl.law,
+        Some(HyperelasticLaw::Skalak {
+            shear_modulus: 1e-3 / 6.0,
+            area_ratio: 80.0
+        })
+    );
+    assert!((bl.bending - 5.03e-3).abs() < 1e-5);
+    assert!((bl.area_modulus - 1e3 / 6.0).abs() < 1e-12);
+    assert_eq!(
+        r.model.cytoskeleton.unwrap().law,
+        Some(HyperelasticLaw::Skalak {
+            shear_modulus: 1.0,
+            area_ratio: 2.0
+        })
+    );
+    assert!(r.model.sliding);
+    assert!((r.model.friction - 16243.2).abs() < 0.1);
+    assert!(r.notes.iter().any(|n| n.contains("friction")));
+}
+
+#[test]
+fn classifier_tells_tumbling_from_oscillation() {
+    let t: Vec<f64> = (0..1000).map(|k| 0.1 * k as f64).collect();
+    // Jeffery orbit, r = 2, rate 1: r tan(theta) = tan(t/(r + 1/r)); full turn 2 pi (r + 1/r).
+    let r = 2.0f64;
+    let mut prev = 0.0;
+    let jeffery: Vec<f64> = t
+        .iter()
+        .map(|&t| {
+            let mut th = ((t / (r + 1.0 / r)).tan() / r).atan();
+            while th < prev - 0.5 * PI {
+                th += PI;
+            }
+            prev = th;
+            th / PI
+        })
+        .collect();
+    let c = classify(&t, &jeffery);
+    let f = 1.0 / (2.0 * PI * (r + 1.0 / r));
+    assert_eq!(c.regime, Regime::Tumbling);
+    println!("Jeffery r = 2: frequency {:.5} (exact {f:.5})", c.frequency);
+    assert!((c.frequency / f - 1.0).abs() < 0.01);
+    let swing: Vec<f64> = t.iter().map(|&t| 0.2 + 0.05 * (2.0 * PI * 0.3 * t).sin()).collect();
+    let c = classify(&t, &swing);
+    assert_eq!(c.regime, Regime::TankTreading);
+    assert!((c.frequency / 0.3 - 1.0).abs() < 0.05, "{}", c.frequency);
+    assert!((c.mean_theta_over_pi - 0.2).abs() < 0.01);
+    assert_eq!(classify(&t[..4], &swing[..4]).regime, Regime::Undetermined);
+}
+
+/// A run whose volume drift exceeds its limit stops with an error naming time, step and
+/// quantity (here the limit is set far below the scheme's drift on purpose).
+#[test]
+fn blow_up_is_reported_with_time_step_and_quantity() {
+    let text = BASE.replace("end = 1.0", "end = 1.0\nmax_volume_drift = 1e-14\ntolerance = 1e-2");
+    let r = Scene::from_toml(&text).unwrap().resolve().unwrap();
+    let out = temp_dir("blowup");
+    let err = rbcflow::scene::run(&r, &out, &mut |_| {}).unwrap_err();
+    let msg = err.to_string();
+    println!("{msg}");
+    assert!(matches!(err, SceneError::Sim(SimError::Diverged { .. })), "{msg}");
+    assert!(msg.contains("volume drift") && msg.contains("t* =") && msg.contains("step"), "{msg}");
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("volume drift"));
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -285,7 +285,9 @@ pub struct Classification {
 }
 
 /// Classifies from samples `(t, theta/pi)` over the second half of the run (the first half
-/// is taken as transient). Tumbling if `theta` changes by more than `pi` over the window;
+/// is taken as transient). Tumbling if `theta` changes by more than `pi` over the window
+/// (frequency from the passages through `theta = pi/2 (mod pi)`, so the window should span
+/// at least one full turn for an accurate value);
 /// otherwise tank-treading, with the oscillation frequency from the crossings of the mean
 /// (two per period) when at least three crossings exist.
 pub fn classify(t: &[f64], theta_over_pi: &[f64]) -> Classification {
@@ -307,9 +309,27 @@ pub fn classify(t: &[f64], theta_over_pi: &[f64]) -> Classification {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
     let change = th[th.len() - 1] - th[0];
     if change.abs() > 1.0 {
+        // Passages of theta/pi through half-integers (one per half turn): the frequency of
+        // whole periods between the first and last passage, unbiased by the non-uniform
+        // angular speed of a Jeffery orbit; with fewer than 3 passages, the mean rate.
+        let mut passages = Vec::new();
+        for k in 1..th.len() {
+            let (a, b) = (th[k - 1] - 0.5, th[k] - 0.5);
+            let (fa, fb) = (a.floor(), b.floor());
+            if fa != fb {
+                let level = fa.max(fb);
+                let s = (level - a) / (b - a);
+                passages.push(tw[k - 1] + s * (tw[k] - tw[k - 1]));
+            }
+        }
+        let frequency = if passages.len() >= 3 {
+            0.5 * (passages.len() - 1) as f64 / (passages[passages.len() - 1] - passages[0])
+        } else {
+            change.abs() / 2.0 / dt
+        };
         return Classification {
             regime: Regime::Tumbling,
-            frequency: change.abs() / 2.0 / dt,
+            frequency,
             mean_theta_over_pi: mean,
             amplitude_over_pi: 0.5 * (hi - lo),
         };
