@@ -6,7 +6,9 @@
 //! its centroid, `Sigma = int (x - c)(x - c)^T dV` ([`crate::measures::Measures`]): the one
 //! of smallest eigenvalue (the symmetry axis of an oblate discocyte, [`TrackedAxis::Short`])
 //! or of largest (the long axis of a prolate or deformed sphere, [`TrackedAxis::Long`]).
-//! Its sign is chosen continuous in time (`a_n . a_{n-1} >= 0`).
+//! Its sign is chosen continuous in time (`a_n . a_{n-1} >= 0`), starting with `a_y >= 0`.
+//! When `a` is (nearly) along the vorticity axis `z`, its projection on the shear plane is
+//! tiny and `theta` is ill-defined (noise); `phi` is the meaningful angle there.
 //!
 //! - Inclination `theta` (paper's figure 8): angle in the shear plane `(x, y)` between the
 //!   projection of `a` and the velocity-gradient direction `y`, measured from `+y` towards
@@ -194,10 +196,13 @@ impl Observer {
             TrackedAxis::Short => vecs[0],
             TrackedAxis::Long => vecs[2],
         };
-        if let Some(p) = self.previous {
-            if a.dot(&p) < 0.0 {
-                a = -a;
-            }
+        match self.previous {
+            Some(p) if a.dot(&p) < 0.0 => a = -a,
+            Some(_) => {}
+            // First sample: the sign with a_y > 0 (a_x > 0 if a_y = 0), so that the
+            // initial theta lies in (-pi/2, pi/2].
+            None if a.y < 0.0 || (a.y == 0.0 && a.x < 0.0) => a = -a,
+            None => {}
         }
         self.previous = Some(a);
         let mut l = vecs[2];
