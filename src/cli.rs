@@ -67,6 +67,13 @@ enum BenchCommand {
         #[arg(long, value_delimiter = ',', default_value = "2,3")]
         levels: Vec<usize>,
     },
+    /// Dynamics: one right-hand-side evaluation of each model (paper defaults, lambda = 0.4,
+    /// shear Ca = 0.5) and the Stokes assembly alone, per level.
+    Dynamics {
+        /// Subdivision levels, comma separated (1..=4).
+        #[arg(long, value_delimiter = ',', default_value = "2,3")]
+        levels: Vec<usize>,
+    },
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -117,6 +124,9 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Bench(BenchCommand::Stokes { levels, lambdas }) => bench_stokes(&levels, &lambdas),
         Command::Bench(BenchCommand::Membrane { levels }) => {
             print_records(rbcflow::bench::membrane::run(&levels)?)
+        }
+        Command::Bench(BenchCommand::Dynamics { levels }) => {
+            print_records(rbcflow::bench::dynamics::run(&levels)?)
         }
         Command::Scene(args) => scene(args),
     }

@@ -2,6 +2,7 @@
 //! line once printed by the CLI). Timings are of one evaluation or solve (medians over a few
 //! repeats where cheap); accuracy fields come from the same run.
 
+pub mod dynamics;
 pub mod membrane;
 pub mod stokes;
 

@@ -41,12 +41,12 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::membrane::incompressibility::TensionReport;
 use crate::membrane::{
     AreaConstraint, Helfrich, Hyperelastic, HyperelasticLaw, MassMatrix, MechanicsParams,
     MembraneEnergy, MembraneError, MembraneQuadrature, ReferenceMap, Sliding, TensionParams,
     TensionSolver,
 };
-use crate::membrane::incompressibility::TensionReport;
 use crate::mesh::Point;
 use crate::shapes::{ShapeError, ShapeKind, ShapeSpec};
 use crate::stokes::{BackgroundFlow, StokesError, StokesParams, StokesSolver};
@@ -242,21 +242,26 @@ impl ModelParams {
                 Err(ModelError::InvalidParameter {
                     name,
                     value: v,
-                    allowed: if zero { "0 <= value < inf" } else { "0 < value < inf" },
+                    allowed: if zero {
+                        "0 <= value < inf"
+                    } else {
+                        "0 < value < inf"
+                    },
                 })
             }
         };
         pos("viscosity_ratio", self.viscosity_ratio, false)?;
         pos("area_relaxation", self.area_relaxation, true)?;
-        if !(self.friction > 0.0) {
+        if self.friction.is_nan() || self.friction <= 0.0 {
             return Err(ModelError::InvalidParameter {
                 name: "friction",
                 value: self.friction,
                 allowed: "0 < value <= inf",
             });
         }
-        let layers: Vec<&LayerParams> =
-            std::iter::once(&self.bilayer).chain(self.cytoskeleton.iter()).collect();
+        let layers: Vec<&LayerParams> = std::iter::once(&self.bilayer)
+            .chain(self.cytoskeleton.iter())
+            .collect();
         for l in layers {
             if let Some(law) = l.law {
                 law.validate()?;
@@ -275,7 +280,11 @@ impl ModelParams {
         if k.is_double_layer() != self.cytoskeleton.is_some() {
             return Err(ModelError::Invalid(format!(
                 "model {k:?}: a cytoskeleton layer is {} for this kind",
-                if k.is_double_layer() { "required" } else { "not allowed" }
+                if k.is_double_layer() {
+                    "required"
+                } else {
+                    "not allowed"
+                }
             )));
         }
         if k.incompressible_bilayer() && self.bilayer.law.is_some() {
@@ -283,7 +292,10 @@ impl ModelParams {
                 "model {k:?}: the bilayer is a 2D fluid and takes no in-plane law"
             )));
         }
-        if !k.incompressible_bilayer() && k != ModelKind::CapsuleCapsule && self.bilayer.law.is_none() {
+        if !k.incompressible_bilayer()
+            && k != ModelKind::CapsuleCapsule
+            && self.bilayer.law.is_none()
+        {
             return Err(ModelError::Invalid(format!(
                 "model {k:?}: the membrane needs an in-plane law"
             )));
@@ -320,7 +332,11 @@ pub struct State {
 impl State {
     /// `[x0, y0, z0, x1, ...]` followed by the reference map if any.
     pub fn flatten(&self) -> Vec<f64> {
-        let mut v: Vec<f64> = self.positions.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let mut v: Vec<f64> = self
+            .positions
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect();
         if let Some(r) = &self.bilayer_reference {
             v.extend(r.iter().flat_map(|p| [p.x, p.y, p.z]));
         }
@@ -427,7 +443,11 @@ impl Model {
             None => None,
         };
         let helfrich = if b.bending > 0.0 {
-            Some(Helfrich::new(quad.clone(), b.bending, b.spontaneous_curvature)?)
+            Some(Helfrich::new(
+                quad.clone(),
+                b.bending,
+                b.spontaneous_curvature,
+            )?)
         } else {
             None
         };
@@ -515,7 +535,11 @@ impl Model {
     /// Unflattens `[X | R]`.
     pub fn unflatten(&self, y: &[f64]) -> Result<State, ModelError> {
         let n = self.quad.n_control();
-        let expected = if self.has_reference_map() { 6 * n } else { 3 * n };
+        let expected = if self.has_reference_map() {
+            6 * n
+        } else {
+            3 * n
+        };
         if y.len() != expected {
             return Err(ModelError::StateLength {
                 got: y.len(),
@@ -552,7 +576,10 @@ impl Model {
     }
 
     /// The bilayer hyperelastic term with the reference of `state` (reference map if any).
-    fn bilayer_layer(&self, state: &State) -> Result<Option<std::borrow::Cow<'_, Hyperelastic>>, ModelError> {
+    fn bilayer_layer(
+        &self,
+        state: &State,
+    ) -> Result<Option<std::borrow::Cow<'_, Hyperelastic>>, ModelError> {
         Ok(match (&self.bilayer_elastic, &state.bilayer_reference) {
             (None, _) => None,
             (Some(h), None) => Some(std::borrow::Cow::Borrowed(h)),
@@ -574,13 +601,14 @@ impl Model {
         let mut tmp = vec![Point::zeros(); n];
         let mut f_bl = vec![Point::zeros(); n];
         let mut energies = Energies::default();
-        let mut add = |term: &dyn MembraneEnergy, acc: &mut Vec<Point>| -> Result<f64, ModelError> {
-            let w = term.forces(x, &mut tmp)?;
-            for (a, t) in acc.iter_mut().zip(&tmp) {
-                *a += *t;
-            }
-            Ok(w)
-        };
+        let mut add =
+            |term: &dyn MembraneEnergy, acc: &mut Vec<Point>| -> Result<f64, ModelError> {
+                let w = term.forces(x, &mut tmp)?;
+                for (a, t) in acc.iter_mut().zip(&tmp) {
+                    *a += *t;
+                }
+                Ok(w)
+            };
         if let Some(h) = self.bilayer_layer(state)? {
             energies.bilayer_elastic = add(h.as_ref(), &mut f_bl)?;
         }
@@ -668,7 +696,10 @@ impl Model {
     /// Local area ratio `J/J0` of the cytoskeleton (or of the single elastic layer) at the
     /// quadrature points (flat order), if there is an elastic layer.
     pub fn area_ratios(&self, state: &State) -> Result<Option<Vec<f64>>, ModelError> {
-        let h = self.cytoskeleton_elastic.as_ref().or(self.bilayer_elastic.as_ref());
+        let h = self
+            .cytoskeleton_elastic
+            .as_ref()
+            .or(self.bilayer_elastic.as_ref());
         Ok(match h {
             Some(h) => Some(h.area_ratios(&state.positions)?),
             None => None,

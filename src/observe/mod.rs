@@ -311,7 +311,9 @@ pub fn classify(t: &[f64], theta_over_pi: &[f64]) -> Classification {
     let mean = th.iter().sum::<f64>() / th.len() as f64;
     let (lo, hi) = th
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     let change = th[th.len() - 1] - th[0];
     if change.abs() > 1.0 {
         // Passages of theta/pi through half-integers (one per half turn): the frequency of
@@ -359,4 +361,49 @@ pub fn classify(t: &[f64], theta_over_pi: &[f64]) -> Classification {
         mean_theta_over_pi: mean,
         amplitude_over_pi: 0.5 * (hi - lo),
     }
+}
+
+/// Marker vertices: for each axis `+x, +y, +z`, the control vertex whose limit point (relative
+/// to `centroid`) makes the smallest angle with it. On the models whose mesh follows the
+/// cytoskeleton (all but the pure vesicle) these are material points of the cytoskeleton.
+pub fn marker_vertices(limit_points: &[Point], centroid: &Point) -> [usize; 3] {
+    let mut out = [0usize; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut best = f64::NEG_INFINITY;
+        for (i, p) in limit_points.iter().enumerate() {
+            let d = p - centroid;
+            let c = d[k] / d.norm();
+            if c > best {
+                best = c;
+                *o = i;
+            }
+        }
+    }
+    out
+}
+
+/// Rotation frequency (turns per t*, positive in the sense of the shear vorticity, i.e.
+/// from `+y` towards `+x`) of a point about the centroid in the shear plane, from samples
+/// of its centroid-relative `(x, y)` over the second half of the samples: the unwrapped
+/// angle `atan2(x, y)` advance over `2 pi` per elapsed time. `NaN` with fewer than 4
+/// samples in the window.
+pub fn rotation_frequency(t: &[f64], xy: &[(f64, f64)]) -> f64 {
+    let n = t.len().min(xy.len());
+    let start = n / 2;
+    if n - start < 4 {
+        return f64::NAN;
+    }
+    let mut prev = xy[start].0.atan2(xy[start].1);
+    let first = prev;
+    for &(x, y) in &xy[start + 1..n] {
+        let mut a = x.atan2(y);
+        while a - prev > PI {
+            a -= 2.0 * PI;
+        }
+        while a - prev < -PI {
+            a += 2.0 * PI;
+        }
+        prev = a;
+    }
+    (prev - first) / (2.0 * PI) / (t[n - 1] - t[start])
 }

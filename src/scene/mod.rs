@@ -15,8 +15,8 @@ use thiserror::Error;
 
 use crate::membrane::HyperelasticLaw;
 use crate::model::{
-    LayerParams, ModelError, ModelKind, ModelParams, ReferenceKind, VesicleMesh,
-    DEFAULT_FRICTION, DEFAULT_FRICTION_NOTE,
+    LayerParams, ModelError, ModelKind, ModelParams, ReferenceKind, VesicleMesh, DEFAULT_FRICTION,
+    DEFAULT_FRICTION_NOTE,
 };
 use crate::shapes::{Axis, ShapeKind, ShapeSpec, ASPECT_RANGE, MAX_LEVEL};
 use crate::sim::StepParams;
@@ -216,7 +216,11 @@ fn parse_axis(key: &str, v: &str) -> Result<Axis, SceneError> {
         "x" => Ok(Axis::X),
         "y" => Ok(Axis::Y),
         "z" => Ok(Axis::Z),
-        _ => Err(out_of_range(key, format!("\"{v}\""), "\"x\" | \"y\" | \"z\"")),
+        _ => Err(out_of_range(
+            key,
+            format!("\"{v}\""),
+            "\"x\" | \"y\" | \"z\"",
+        )),
     }
 }
 
@@ -231,7 +235,11 @@ fn finite(key: &str, v: f64, lo: f64, hi: f64, lo_open: bool) -> Result<f64, Sce
 }
 
 /// Applies the overrides of `sec` (keys prefixed by `prefix`) to `layer`.
-fn apply_layer(prefix: &str, sec: &LayerSection, layer: &mut LayerParams) -> Result<(), SceneError> {
+fn apply_layer(
+    prefix: &str,
+    sec: &LayerSection,
+    layer: &mut LayerParams,
+) -> Result<(), SceneError> {
     let key = |k: &str| format!("{prefix}.{k}");
     let (g_default, c_default) = match layer.law {
         Some(HyperelasticLaw::Skalak {
@@ -264,12 +272,12 @@ fn apply_layer(prefix: &str, sec: &LayerSection, layer: &mut LayerParams) -> Res
             let c = match sec.dilatation {
                 Some(c) => finite(&key("dilatation"), c, 0.0, 1e6, false)?,
                 None if matches!(layer.law, Some(HyperelasticLaw::Skalak { .. })) => c_default,
-                None => {
-                    return Err(SceneError::Inconsistent {
-                        key: key("dilatation"),
-                        message: "law = \"skalak\" on this layer needs dilatation (Skalak C, 0 <= C <= 1e6)".into(),
-                    })
-                }
+                None => return Err(SceneError::Inconsistent {
+                    key: key("dilatation"),
+                    message:
+                        "law = \"skalak\" on this layer needs dilatation (Skalak C, 0 <= C <= 1e6)"
+                            .into(),
+                }),
             };
             layer.law = Some(HyperelasticLaw::Skalak {
                 shear_modulus: g,
@@ -286,7 +294,10 @@ fn apply_layer(prefix: &str, sec: &LayerSection, layer: &mut LayerParams) -> Res
             layer.law = Some(HyperelasticLaw::NeoHookean { shear_modulus: g });
         }
         None => {
-            for (k, v) in [("shear_modulus", sec.shear_modulus), ("dilatation", sec.dilatation)] {
+            for (k, v) in [
+                ("shear_modulus", sec.shear_modulus),
+                ("dilatation", sec.dilatation),
+            ] {
                 if let Some(v) = v {
                     return Err(SceneError::Inconsistent {
                         key: key(k),
@@ -300,7 +311,8 @@ fn apply_layer(prefix: &str, sec: &LayerSection, layer: &mut LayerParams) -> Res
         layer.bending = finite(&key("bending"), b, 0.0, 1e3, false)?;
     }
     if let Some(c) = sec.spontaneous_curvature {
-        layer.spontaneous_curvature = finite(&key("spontaneous_curvature"), c, -100.0, 100.0, false)?;
+        layer.spontaneous_curvature =
+            finite(&key("spontaneous_curvature"), c, -100.0, 100.0, false)?;
     }
     if let Some(k) = sec.area_modulus {
         layer.area_modulus = finite(&key("area_modulus"), k, 0.0, 1e8, false)?;
@@ -354,7 +366,11 @@ impl Scene {
         let axis = parse_axis("shape.axis", s.axis.as_deref().unwrap_or("z"))?;
         let level = s.level.unwrap_or(2);
         if !(1..=MAX_LEVEL as i64).contains(&level) {
-            return Err(out_of_range("shape.level", level, &format!("1..={MAX_LEVEL}")));
+            return Err(out_of_range(
+                "shape.level",
+                level,
+                &format!("1..={MAX_LEVEL}"),
+            ));
         }
         let shape = ShapeSpec {
             kind,
@@ -440,7 +456,10 @@ impl Scene {
             }
             let mut cyto = model.cytoskeleton.expect("double layer");
             if let Some(c) = &m.cytoskeleton {
-                if c.bending.is_some() || c.area_modulus.is_some() || c.spontaneous_curvature.is_some() {
+                if c.bending.is_some()
+                    || c.area_modulus.is_some()
+                    || c.spontaneous_curvature.is_some()
+                {
                     return Err(SceneError::Inconsistent {
                         key: "model.cytoskeleton".into(),
                         message: "bending, spontaneous_curvature and area_modulus belong to [model.bilayer]".into(),
@@ -469,11 +488,17 @@ impl Scene {
                 }
             }
         } else {
-            for (name, sec) in [("model.bilayer", &m.bilayer), ("model.cytoskeleton", &m.cytoskeleton)] {
+            for (name, sec) in [
+                ("model.bilayer", &m.bilayer),
+                ("model.cytoskeleton", &m.cytoskeleton),
+            ] {
                 if sec.is_some() {
                     return Err(SceneError::Inconsistent {
                         key: name.into(),
-                        message: format!("kind = \"{}\" has one layer: put its keys in [model]", m.kind),
+                        message: format!(
+                            "kind = \"{}\" has one layer: put its keys in [model]",
+                            m.kind
+                        ),
                     });
                 }
             }
@@ -506,7 +531,9 @@ impl Scene {
                 Some(r) => finite("flow.rate", r, -1e3, 1e3, false),
                 None => Err(SceneError::Inconsistent {
                     key: "flow.rate".into(),
-                    message: format!("required for kind = \"{name}\" (allowed -1000 <= rate <= 1000)"),
+                    message: format!(
+                        "required for kind = \"{name}\" (allowed -1000 <= rate <= 1000)"
+                    ),
                 }),
             }
         };
@@ -528,7 +555,9 @@ impl Scene {
                         message: "shear is fixed as u = (rate y, 0, 0); axis applies to extensional flows".into(),
                     });
                 }
-                BackgroundFlow::Shear { rate: rate("shear")? }
+                BackgroundFlow::Shear {
+                    rate: rate("shear")?,
+                }
             }
             "planar-extension" => BackgroundFlow::PlanarExtension {
                 rate: rate("planar-extension")?,
@@ -562,7 +591,11 @@ impl Scene {
             min_step: opt("time.min_step", t.min_step, d.min_step)?,
             tolerance: opt("time.tolerance", t.tolerance, d.tolerance)?,
             cfl: opt("time.cfl", t.cfl, d.cfl)?,
-            max_volume_drift: opt("time.max_volume_drift", t.max_volume_drift, d.max_volume_drift)?,
+            max_volume_drift: opt(
+                "time.max_volume_drift",
+                t.max_volume_drift,
+                d.max_volume_drift,
+            )?,
             max_area_drift: opt("time.max_area_drift", t.max_area_drift, d.max_area_drift)?,
             max_steps: d.max_steps,
         };

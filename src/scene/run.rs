@@ -15,7 +15,10 @@ use crate::measures::Measures;
 use crate::membrane::incompressibility::nodal_areas;
 use crate::mesh::Point;
 use crate::model::{Evaluation, Model, State};
-use crate::observe::{classify, Classification, Observables, Observer, TrackedAxis, COLUMNS};
+use crate::observe::{
+    classify, marker_vertices, rotation_frequency, Classification, Observables, Observer,
+    TrackedAxis, COLUMNS,
+};
 use crate::sample::sample;
 use crate::sim::{integrate, Checkpoint, StepStats};
 use crate::stokes::StokesParams;
@@ -37,6 +40,11 @@ pub struct RunSummary {
     /// Wall seconds per accepted step.
     pub seconds_per_step: f64,
     pub tracked_axis: TrackedAxis,
+    /// Control vertices followed as markers (nearest to +x, +y, +z initially).
+    pub markers: [usize; 3],
+    /// Rotation frequency of each marker about the centroid in the shear plane (turns per
+    /// t*, [`rotation_frequency`]); for a tank-treading cell, the membrane frequency.
+    pub marker_frequency: [f64; 3],
     /// The error that stopped the run, if any.
     pub error: Option<String>,
 }
@@ -71,9 +79,14 @@ fn write_snapshot(
     let v_sc = sample(surface, &ev.cytoskeleton_velocity, refine).points;
     let scalar = |vals: &[f64]| -> Vec<f64> {
         let pts: Vec<Point> = vals.iter().map(|&v| Point::new(v, 0.0, 0.0)).collect();
-        sample(surface, &pts, refine).points.iter().map(|p| p.x).collect()
+        sample(surface, &pts, refine)
+            .points
+            .iter()
+            .map(|p| p.x)
+            .collect()
     };
-    let areas = nodal_areas(model.quadrature(), &state.positions).map_err(crate::model::ModelError::from)?;
+    let areas = nodal_areas(model.quadrature(), &state.positions)
+        .map_err(crate::model::ModelError::from)?;
     let change: Vec<f64> = areas
         .iter()
         .zip(reference_areas)
@@ -110,7 +123,10 @@ pub fn run(
 ) -> Result<RunSummary, SceneError> {
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let wall = Instant::now();
-    let shape = scene.shape.build().map_err(crate::model::ModelError::from)?;
+    let shape = scene
+        .shape
+        .build()
+        .map_err(crate::model::ModelError::from)?;
     let model = Model::new(
         scene.model,
         scene.flow,
@@ -125,8 +141,24 @@ pub fn run(
     let m0 = Measures::compute(&tab, &shape.control);
     let tracked = TrackedAxis::for_shape(&m0.second_moment);
     let mut observer = Observer::new(tracked, m0.area, m0.volume);
-    let reference_areas = nodal_areas(model.quadrature(), model.reference()).map_err(crate::model::ModelError::from)?;
+    let reference_areas = nodal_areas(model.quadrature(), model.reference())
+        .map_err(crate::model::ModelError::from)?;
 
+    let c0 = Point::new(m0.centroid[0], m0.centroid[1], m0.centroid[2]);
+    let markers = marker_vertices(&shape.surface.limit().positions(&shape.control), &c0);
+    let mut marker_xy: [Vec<(f64, f64)>; 3] = Default::default();
+    let markers_path = out.join("markers.csv");
+    let mut markers_csv =
+        BufWriter::new(File::create(&markers_path).map_err(io_err(&markers_path))?);
+    writeln!(
+        markers_csv,
+        "t [t*],{}",
+        (0..3)
+            .map(|k| format!("m{k}_x [R],m{k}_y [R],m{k}_z [R]"))
+            .collect::<Vec<_>>()
+            .join(",")
+    )
+    .map_err(io_err(&markers_path))?;
     let csv_path = out.join("timeseries.csv");
     let mut csv = BufWriter::new(File::create(&csv_path).map_err(io_err(&csv_path))?);
     let header: Vec<String> = COLUMNS.iter().map(|(n, u)| format!("{n} [{u}]")).collect();
@@ -158,7 +190,30 @@ pub fn run(
             if is_sample(t) || t == 0.0 {
                 let m = Measures::compute(&tab, &cp.state.positions);
                 let lp = surface.limit().positions(&cp.state.positions);
-                let o = observer.sample(t, &m, &lp, &cp.evaluation.energies, cp.evaluation.max_sliding);
+                let o = observer.sample(
+                    t,
+                    &m,
+                    &lp,
+                    &cp.evaluation.energies,
+                    cp.evaluation.max_sliding,
+                );
+                let c = Point::new(m.centroid[0], m.centroid[1], m.centroid[2]);
+                let mut mrow = vec![format!("{t:.10e}")];
+                for (k, &i) in markers.iter().enumerate() {
+                    let d = lp[i] - c;
+                    marker_xy[k].push((d.x, d.y));
+                    mrow.extend(
+                        [lp[i].x, lp[i].y, lp[i].z]
+                            .iter()
+                            .map(|v| format!("{v:.10e}")),
+                    );
+                }
+                if let Err(e) =
+                    writeln!(markers_csv, "{}", mrow.join(",")).and_then(|_| markers_csv.flush())
+                {
+                    failure = Some(io_err(&markers_path)(e));
+                    return false;
+                }
                 let row: Vec<String> = o.values().iter().map(|v| format!("{v:.10e}")).collect();
                 if let Err(e) = writeln!(csv, "{}", row.join(",")).and_then(|_| csv.flush()) {
                     failure = Some(io_err(&csv_path)(e));
@@ -207,8 +262,15 @@ pub fn run(
     let ts: Vec<f64> = samples.iter().map(|o| o.t).collect();
     let th: Vec<f64> = samples.iter().map(|o| o.theta_over_pi).collect();
     let classification = classify(&ts, &th);
-    let volume_drift = samples.iter().map(|o| o.volume_drift.abs()).fold(0.0, f64::max);
-    let area_drift = samples.iter().map(|o| o.area_drift.abs()).fold(0.0, f64::max);
+    let marker_frequency = [0, 1, 2].map(|k| rotation_frequency(&ts, &marker_xy[k]));
+    let volume_drift = samples
+        .iter()
+        .map(|o| o.volume_drift.abs())
+        .fold(0.0, f64::max);
+    let area_drift = samples
+        .iter()
+        .map(|o| o.area_drift.abs())
+        .fold(0.0, f64::max);
     let summary = RunSummary {
         steps: stats,
         wall_s,
@@ -222,6 +284,8 @@ pub fn run(
             f64::NAN
         },
         tracked_axis: tracked,
+        markers,
+        marker_frequency,
         error,
         samples: Vec::new(),
     };
@@ -238,6 +302,8 @@ pub fn run(
         "volume_drift": volume_drift,
         "area_drift": area_drift,
         "tracked_axis": tracked,
+        "markers": markers,
+        "marker_frequency": marker_frequency,
         "control_points": shape.surface.n_control_points(),
         "error": summary.error,
     });

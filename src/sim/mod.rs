@@ -85,15 +85,30 @@ impl StepParams {
             }
         };
         let p = |v: f64| v.is_finite() && v > 0.0;
-        check("initial_step", self.initial_step, p(self.initial_step), "0 < value < inf")?;
-        check("max_step", self.max_step, p(self.max_step), "0 < value < inf")?;
+        check(
+            "initial_step",
+            self.initial_step,
+            p(self.initial_step),
+            "0 < value < inf",
+        )?;
+        check(
+            "max_step",
+            self.max_step,
+            p(self.max_step),
+            "0 < value < inf",
+        )?;
         check(
             "min_step",
             self.min_step,
             p(self.min_step) && self.min_step <= self.initial_step.min(self.max_step),
             "0 < value <= min(initial_step, max_step)",
         )?;
-        check("tolerance", self.tolerance, p(self.tolerance), "0 < value < inf")?;
+        check(
+            "tolerance",
+            self.tolerance,
+            p(self.tolerance),
+            "0 < value < inf",
+        )?;
         check("cfl", self.cfl, p(self.cfl), "0 < value < inf")?;
         check(
             "max_volume_drift",
@@ -125,7 +140,9 @@ pub enum SimError {
         value: f64,
         allowed: &'static str,
     },
-    #[error("run diverged at t* = {time:.6} (step {step}): {quantity} = {value:e} (limit {limit:e})")]
+    #[error(
+        "run diverged at t* = {time:.6} (step {step}): {quantity} = {value:e} (limit {limit:e})"
+    )]
     Diverged {
         time: f64,
         step: usize,
@@ -198,7 +215,8 @@ pub fn integrate(
         smallest_step: f64::INFINITY,
         ..StepStats::default()
     };
-    let wrap = |time: f64, step: usize| move |source: ModelError| SimError::Model { time, step, source };
+    let wrap =
+        |time: f64, step: usize| move |source: ModelError| SimError::Model { time, step, source };
     let (area0, volume0) = measure(&state.positions).map_err(wrap(t0, 0))?;
     let mut y = state.flatten();
     let mut st = state;
@@ -220,7 +238,9 @@ pub fn integrate(
     targets.push(t_end);
     let mut next_target = 0usize;
     let mut t = t0;
-    let mut h = params.initial_step.min(params.max_step);
+    // `h_ctrl`: the controller's proposal; `h`: the step tried (capped and clipped).
+    let mut h_ctrl = params.initial_step.min(params.max_step);
+    let mut h;
     let n_pos = 3 * st.positions.len();
     let mut l_min = model.shortest_edge(&st.positions);
     let mut steps = 0usize;
@@ -234,7 +254,11 @@ pub fn integrate(
         steps += 1;
         let step_no = stats.accepted + 1;
         // Caps.
-        let vmax = ev.mesh_velocity.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let vmax = ev
+            .mesh_velocity
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
         if !vmax.is_finite() {
             return Err(SimError::Diverged {
                 time: t,
@@ -244,10 +268,11 @@ pub fn integrate(
                 limit: f64::INFINITY,
             });
         }
+        h = h_ctrl.min(params.max_step);
         if vmax > 0.0 {
             h = h.min(params.cfl * l_min / vmax);
         }
-        h = h.min(params.max_step);
+        let capped = h;
         let target = targets[next_target];
         let mut hits = false;
         if t + h >= target - 1e-12 * target.abs().max(1.0) {
@@ -287,7 +312,7 @@ pub fn integrate(
                 // A degenerate trial geometry: treat as a rejected step.
                 stats.rejected += 1;
                 stats.evaluations += 1;
-                h *= 0.25;
+                h_ctrl = 0.25 * h;
                 continue;
             }
             Err(e) => return Err(e),
@@ -299,7 +324,7 @@ pub fn integrate(
             Err(e) if h > params.min_step * 4.0 && is_geometric(&e) => {
                 stats.rejected += 1;
                 stats.evaluations += 2;
-                h *= 0.25;
+                h_ctrl = 0.25 * h;
                 continue;
             }
             Err(e) => return Err(e),
@@ -307,13 +332,21 @@ pub fn integrate(
         let k3 = &e3.rate;
         let y_new = axpy(
             &y,
-            &[(2.0 / 9.0 * h, k1), (1.0 / 3.0 * h, k2), (4.0 / 9.0 * h, k3)],
+            &[
+                (2.0 / 9.0 * h, k1),
+                (1.0 / 3.0 * h, k2),
+                (4.0 / 9.0 * h, k3),
+            ],
         );
         if let Some(i) = y_new.iter().position(|v| !v.is_finite()) {
             return Err(SimError::Diverged {
                 time: t + h,
                 step: step_no,
-                quantity: if i < n_pos { "control-point position" } else { "bilayer reference map" },
+                quantity: if i < n_pos {
+                    "control-point position"
+                } else {
+                    "bilayer reference map"
+                },
                 value: y_new[i],
                 limit: f64::INFINITY,
             });
@@ -323,7 +356,7 @@ pub fn integrate(
             Err(e) if h > params.min_step * 4.0 && is_geometric(&e) => {
                 stats.rejected += 1;
                 stats.evaluations += 3;
-                h *= 0.25;
+                h_ctrl = 0.25 * h;
                 continue;
             }
             Err(e) => return Err(e),
@@ -343,7 +376,7 @@ pub fn integrate(
         } else {
             4.0
         };
-        if !(ratio <= 1.0) {
+        if ratio.is_nan() || ratio > 1.0 {
             stats.rejected += 1;
             let h_new = h * factor.min(0.9);
             if h_new < params.min_step {
@@ -355,7 +388,7 @@ pub fn integrate(
                     error: ratio,
                 });
             }
-            h = h_new;
+            h_ctrl = h_new;
             continue;
         }
         // Accept.
@@ -400,11 +433,18 @@ pub fn integrate(
             }) {
                 break;
             }
-            // Do not let a clipped step shrink the next one.
-            h = proposed.max(stats.largest_step.min(params.max_step) * 0.5);
-        } else {
-            h = proposed;
         }
+        // A step shortened to land on an output time says little about the next one: keep
+        // the previous proposal unless the error asks for less.
+        h_ctrl = if h < capped {
+            if factor < 1.0 {
+                h_ctrl.min(proposed)
+            } else {
+                h_ctrl.max(proposed)
+            }
+        } else {
+            proposed
+        };
     }
     Ok((st, stats))
 }

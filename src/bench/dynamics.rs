@@ -1,0 +1,92 @@
+//! `rbcflow bench dynamics`: cost of one right-hand-side evaluation of each model (paper
+//! defaults, lambda = 0.4, simple shear Ca = 0.5, discocyte with its axis along y), and of
+//! the Stokes operator assembly alone for the same geometry, per level. One accepted
+//! Bogacki-Shampine step costs three evaluations (FSAL), plus rejections.
+//!
+//! Record fields: `level`, `model`, `control_points`, `evaluation_s` (median of `repeats`),
+//! `stokes_assembly_s` (one `StokesSolver::operator`), `step_s_estimate` (3 evaluations),
+//! `tension_iterations` and `tension_mobility_calls` (incompressible bilayers), `repeats`.
+
+use serde_json::{json, Value};
+use thiserror::Error;
+
+use super::median_time;
+use crate::model::{Model, ModelError, ModelKind, ModelParams};
+use crate::shapes::{Axis, ShapeError, ShapeKind, ShapeSpec};
+use crate::stokes::{BackgroundFlow, StokesError, StokesParams, StokesSolver};
+
+/// Levels accepted by the benchmark.
+pub const LEVELS: (usize, usize) = (1, 4);
+
+/// Failure of the benchmark.
+#[derive(Debug, Error)]
+pub enum BenchError {
+    #[error("level {level} is out of range (allowed {min}..={max})")]
+    Level {
+        level: usize,
+        min: usize,
+        max: usize,
+    },
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    Stokes(#[from] StokesError),
+}
+
+/// Runs the benchmark at each level for the four models.
+pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
+    let mut out = Vec::new();
+    for &level in levels {
+        if !(LEVELS.0..=LEVELS.1).contains(&level) {
+            return Err(BenchError::Level {
+                level,
+                min: LEVELS.0,
+                max: LEVELS.1,
+            });
+        }
+        let spec = ShapeSpec {
+            kind: ShapeKind::Biconcave,
+            axis: Axis::Y,
+            level,
+        };
+        let shape = spec.build()?;
+        let repeats = if level <= 2 { 3 } else { 1 };
+        let solver = StokesSolver::new(&shape.surface, StokesParams::default())?;
+        let (assembly, op) = median_time(repeats, || solver.operator(&shape.control, 0.4));
+        drop(op?);
+        for kind in [
+            ModelKind::Vesicle,
+            ModelKind::Capsule,
+            ModelKind::VesicleCapsule,
+            ModelKind::CapsuleCapsule,
+        ] {
+            let mut params = ModelParams::paper(kind);
+            params.viscosity_ratio = 0.4;
+            let model = Model::new(
+                params,
+                BackgroundFlow::Shear { rate: 0.5 },
+                &shape.surface,
+                &spec,
+                &shape.control,
+                StokesParams::default(),
+            )?;
+            let state = model.initial_state(&shape.control);
+            let (secs, ev) = median_time(repeats, || model.evaluate(&state));
+            let ev = ev?;
+            out.push(json!({
+                "level": level,
+                "model": kind,
+                "control_points": shape.surface.n_control_points(),
+                "evaluation_s": secs,
+                "stokes_assembly_s": assembly,
+                "step_s_estimate": 3.0 * secs,
+                "tension_iterations": ev.tension_report.map(|r| r.iterations),
+                "tension_mobility_calls": ev.tension_report.map(|r| r.mobility_calls),
+                "repeats": repeats,
+            }));
+        }
+    }
+    Ok(out)
+}
