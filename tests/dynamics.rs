@@ -627,3 +627,87 @@ fn scene_command_runs_and_rejects() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("size"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Jeffery, instantaneously: an oblate spheroid (`X^2 + Y^2 + 4 Z^2 = 1`, thickness/diameter
+/// `r_e = 1/2`) with no membrane forces and `lambda = 1e3` moves almost rigidly (straining
+/// modes damped as 1/lambda) in the shear `u = (y, 0, 0)`. Fitting `v = U + omega x (x - c)`
+/// to the collocation velocities gives the axis rate `dp/dt = omega x p`, compared with
+/// Jeffery's `dp/dt = Omega x p + beta (E p - (p.E p) p)`, `beta = (r_e^2 - 1)/(r_e^2 + 1)
+/// = -0.6`, for the axis along y (`theta = 0`: `dtheta/dt = (1 + beta)/2 = 0.2`) and at
+/// `theta = pi/4` (tilted towards +x). Accepted: 3 % at level 3 (set before the run);
+/// measured 2.2e-5 (level 2) and 1.2e-6 (level 3) at theta = 0, round-off at pi/4 (exact by
+/// symmetry there). The non-rigid residual of the fit is 4.1e-3, physical (O(1/lambda):
+/// 0.35, 0.041, 0.0041 at lambda = 10, 100, 1000 in a side experiment, while the fitted
+/// rotation stays on Jeffery's value to 1e-6 at all three), bounded here by 1e-2.
+#[test]
+fn nearly_rigid_oblate_spheroid_rotates_as_jeffery() {
+    use nalgebra::{DMatrix, DVector, Vector3};
+    use rbcflow::stokes::StokesSolver;
+    let beta = (0.25 - 1.0) / (0.25 + 1.0);
+    for level in [2usize, 3] {
+        let shape = ShapeSpec {
+            kind: ShapeKind::Spheroid { aspect: 2.0 },
+            axis: Axis::Y,
+            level,
+        }
+        .build()
+        .unwrap();
+        let solver = StokesSolver::new(&shape.surface, StokesParams::default()).unwrap();
+        for tilt in [0.0f64, PI / 4.0] {
+            // Rotate about z by -tilt: the axis e_y goes to (sin tilt, cos tilt, 0).
+            let (s, c) = tilt.sin_cos();
+            let ctrl: Vec<Point> = shape
+                .control
+                .iter()
+                .map(|p| Point::new(c * p.x + s * p.y, -s * p.x + c * p.y, p.z))
+                .collect();
+            let p = Vector3::new(s, c, 0.0);
+            let op = solver.operator(&ctrl, 1e3).unwrap();
+            let zero = vec![Point::zeros(); ctrl.len()];
+            let v = op
+                .velocity(&zero, &BackgroundFlow::Shear { rate: 1.0 })
+                .unwrap();
+            let x = &op.collocation;
+            let centre: Point = x.iter().sum::<Point>() / x.len() as f64;
+            // Least squares for (U, omega): v = U + omega x r = U - [r]_x omega.
+            let n = x.len();
+            let mut a = DMatrix::<f64>::zeros(3 * n, 6);
+            let mut b = DVector::<f64>::zeros(3 * n);
+            for (i, (xi, vi)) in x.iter().zip(&v.collocation).enumerate() {
+                let r = xi - centre;
+                for k in 0..3 {
+                    a[(3 * i + k, k)] = 1.0;
+                    b[3 * i + k] = vi[k];
+                }
+                // omega x r = (w_y r_z - w_z r_y, w_z r_x - w_x r_z, w_x r_y - w_y r_x)
+                a[(3 * i, 4)] = r.z;
+                a[(3 * i, 5)] = -r.y;
+                a[(3 * i + 1, 3)] = -r.z;
+                a[(3 * i + 1, 5)] = r.x;
+                a[(3 * i + 2, 3)] = r.y;
+                a[(3 * i + 2, 4)] = -r.x;
+            }
+            let sol = a.clone().svd(true, true).solve(&b, 1e-12).unwrap();
+            let resid = (&a * &sol - &b).norm() / b.norm();
+            let omega = Vector3::new(sol[3], sol[4], sol[5]);
+            let pdot = omega.cross(&p);
+            let big_omega = Vector3::new(0.0, 0.0, -0.5);
+            let e = nalgebra::Matrix3::new(0.0, 0.5, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0);
+            let ep = e * p;
+            let jeffery = big_omega.cross(&p) + beta * (ep - p * p.dot(&ep));
+            let rel = (pdot - jeffery).norm() / jeffery.norm();
+            // dtheta/dt for theta = atan2(p_x, p_y).
+            let theta_dot = |d: &Vector3<f64>| (p.y * d.x - p.x * d.y) / (p.x * p.x + p.y * p.y);
+            println!(
+                "Jeffery, level {level}, theta = {:.3} pi: dtheta/dt = {:.5} (Jeffery {:.5}), |dp/dt - Jeffery|/|Jeffery| = {rel:.2e}, non-rigid residual {resid:.2e}",
+                tilt / PI,
+                theta_dot(&pdot),
+                theta_dot(&jeffery)
+            );
+            if level == 3 {
+                assert!(rel < 0.03, "level 3, tilt {tilt}: {rel}");
+            }
+            assert!(resid < 1e-2, "not nearly rigid: residual {resid}");
+        }
+    }
+}
