@@ -711,3 +711,22 @@ fn nearly_rigid_oblate_spheroid_rotates_as_jeffery() {
         }
     }
 }
+
+/// The area limit is on for area-conserving models and off (with a note) otherwise.
+#[test]
+fn area_limit_follows_the_model() {
+    let r = Scene::from_toml(BASE).unwrap().resolve().unwrap();
+    assert_eq!(r.steps.max_area_drift, 0.2);
+    let nh = BASE.replace(
+        "kind = \"capsule\"",
+        "kind = \"capsule\"\nlaw = \"neo-hookean\"\narea_modulus = 0.0",
+    );
+    let r = Scene::from_toml(&nh).unwrap().resolve().unwrap();
+    assert_eq!(r.steps.max_area_drift, f64::INFINITY);
+    assert!(r.notes.iter().any(|n| n.contains("max_area_drift")));
+    let r = Scene::from_toml(&nh.replace("end = 1.0", "end = 1.0\nmax_area_drift = 0.3"))
+        .unwrap()
+        .resolve()
+        .unwrap();
+    assert_eq!(r.steps.max_area_drift, 0.3);
+}

@@ -577,6 +577,10 @@ impl Scene {
         };
         // [time]
         let t = &self.time;
+        // Area is conserved (up to numerical drift) only by an incompressible bilayer or a
+        // global area penalty; otherwise its change is physical and not a divergence test.
+        let area_compliant =
+            !model.kind.incompressible_bilayer() && model.bilayer.area_modulus == 0.0;
         let end = finite("time.end", t.end, 0.0, 1e7, true)?;
         let d = StepParams::default();
         let opt = |key: &str, v: Option<f64>, dflt: f64| -> Result<f64, SceneError> {
@@ -596,7 +600,16 @@ impl Scene {
                 t.max_volume_drift,
                 d.max_volume_drift,
             )?,
-            max_area_drift: opt("time.max_area_drift", t.max_area_drift, d.max_area_drift)?,
+            max_area_drift: match t.max_area_drift {
+                Some(v) => finite("time.max_area_drift", v, 0.0, 1e7, true)?,
+                None if area_compliant => {
+                    notes.push(
+                        "time.max_area_drift not given and the model does not conserve area (no area modulus, no incompressible bilayer): the area limit is off; area change is reported".into(),
+                    );
+                    f64::INFINITY
+                }
+                None => d.max_area_drift,
+            },
             max_steps: d.max_steps,
         };
         if let Some(n) = t.max_steps {

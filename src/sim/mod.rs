@@ -49,7 +49,8 @@ pub struct StepParams {
     pub cfl: f64,
     /// Largest `|V/V0 - 1|` before the run is declared diverged. Default 0.05.
     pub max_volume_drift: f64,
-    /// Largest `|A/A0 - 1|` before the run is declared diverged. Default 0.2.
+    /// Largest `|A/A0 - 1|` before the run is declared diverged. Default 0.2; `+inf`
+    /// switches the check off (for area-compliant membranes, whose area change is physical).
     pub max_area_drift: f64,
     /// Largest number of steps (accepted + rejected). Default 1_000_000.
     pub max_steps: usize,
@@ -119,8 +120,8 @@ impl StepParams {
         check(
             "max_area_drift",
             self.max_area_drift,
-            p(self.max_area_drift),
-            "0 < value < inf",
+            self.max_area_drift > 0.0,
+            "0 < value <= inf",
         )?;
         check(
             "max_steps",
