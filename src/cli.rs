@@ -1,7 +1,7 @@
 //! Subcommands of the `rbcflow` binary: argument parsing, file output, JSON reports.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, IsTerminal};
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -139,7 +139,27 @@ fn scene(args: SceneArgs) -> CliResult {
     for note in &resolved.notes {
         eprintln!("note: {note}");
     }
-    let summary = rbcflow::scene::run(&resolved, &args.out, &mut |line| eprintln!("{line}"))?;
+    // A progress bar on a terminal, plain log lines otherwise.
+    let terminal = std::io::stderr().is_terminal();
+    let mut log = |p: &rbcflow::scene::Progress| {
+        if terminal {
+            let frac = (p.time / p.end).clamp(0.0, 1.0);
+            let filled = (frac * 40.0).round() as usize;
+            eprint!(
+                "\r[{}{}] {:5.1} %  {}",
+                "#".repeat(filled),
+                " ".repeat(40 - filled),
+                100.0 * frac,
+                p.line
+            );
+            if frac >= 1.0 {
+                eprintln!();
+            }
+        } else {
+            eprintln!("{}", p.line);
+        }
+    };
+    let summary = rbcflow::scene::run(&resolved, &args.out, &mut log)?;
     println!(
         "{}",
         json!({

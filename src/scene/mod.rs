@@ -8,7 +8,7 @@
 
 mod run;
 
-pub use run::{run, RunSummary};
+pub use run::{run, Progress, RunSummary};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;

@@ -113,13 +113,24 @@ fn write_snapshot(
     Ok(())
 }
 
-/// Runs a resolved scene, writing into `out` (created if missing). `log` receives one plain
-/// line per output sample. On a failed run the time series so far and a summary with the
+/// Progress of a run, passed to the caller at every sample.
+#[derive(Clone, Debug)]
+pub struct Progress<'a> {
+    /// Current time (t*).
+    pub time: f64,
+    /// End time (t*).
+    pub end: f64,
+    /// A plain log line describing the sample.
+    pub line: &'a str,
+}
+
+/// Runs a resolved scene, writing into `out` (created if missing). `log` receives the
+/// progress at every output sample. On a failed run the time series so far and a summary with the
 /// error are written before the error is returned.
 pub fn run(
     scene: &Resolved,
     out: &Path,
-    log: &mut dyn FnMut(&str),
+    log: &mut dyn FnMut(&Progress),
 ) -> Result<RunSummary, SceneError> {
     std::fs::create_dir_all(out).map_err(io_err(out))?;
     let wall = Instant::now();
@@ -219,7 +230,7 @@ pub fn run(
                     failure = Some(io_err(&csv_path)(e));
                     return false;
                 }
-                log(&format!(
+                let line = format!(
                     "t* = {t:.4}  steps {} (+{} rejected)  h = {:.3e}  D = {:.4}  theta/pi = {:.4}  dV/V = {:.2e}  dA/A = {:.2e}  E = {:.5e}",
                     cp.stats.accepted,
                     cp.stats.rejected,
@@ -229,7 +240,12 @@ pub fn run(
                     o.volume_drift,
                     o.area_drift,
                     o.energy
-                ));
+                );
+                log(&Progress {
+                    time: t,
+                    end: scene.end,
+                    line: &line,
+                });
                 samples.push(o);
             }
             while snap_index < scene.snapshots.len()
