@@ -1,7 +1,7 @@
 //! Subcommands of the `rbcflow` binary: argument parsing, file output, JSON reports.
 
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, IsTerminal};
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -34,6 +34,18 @@ enum Command {
     /// Measure cost and accuracy; one JSON object per line and measured part.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Run a scene (TOML, see README "Scenes"): writes timeseries.csv, summary.json and VTU
+    /// snapshots into --out; one log line per sample on stderr.
+    Scene(SceneArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct SceneArgs {
+    /// The scene file.
+    file: PathBuf,
+    /// Output directory (created if missing).
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(Subcommand, Debug)]
@@ -52,6 +64,13 @@ enum BenchCommand {
     /// neo-hookean, helfrich, area, tension, sliding, mass) on the perturbed discocyte.
     Membrane {
         /// Subdivision levels, comma separated (1..=5).
+        #[arg(long, value_delimiter = ',', default_value = "2,3")]
+        levels: Vec<usize>,
+    },
+    /// Dynamics: one right-hand-side evaluation of each model (paper defaults, lambda = 0.4,
+    /// shear Ca = 0.5) and the Stokes assembly alone, per level.
+    Dynamics {
+        /// Subdivision levels, comma separated (1..=4).
         #[arg(long, value_delimiter = ',', default_value = "2,3")]
         levels: Vec<usize>,
     },
@@ -106,7 +125,54 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Bench(BenchCommand::Membrane { levels }) => {
             print_records(rbcflow::bench::membrane::run(&levels)?)
         }
+        Command::Bench(BenchCommand::Dynamics { levels }) => {
+            print_records(rbcflow::bench::dynamics::run(&levels)?)
+        }
+        Command::Scene(args) => scene(args),
     }
+}
+
+fn scene(args: SceneArgs) -> CliResult {
+    let text = std::fs::read_to_string(&args.file)
+        .map_err(|e| format!("cannot read {}: {e}", args.file.display()))?;
+    let resolved = rbcflow::scene::Scene::from_toml(&text)?.resolve()?;
+    for note in &resolved.notes {
+        eprintln!("note: {note}");
+    }
+    // A progress bar on a terminal, plain log lines otherwise.
+    let terminal = std::io::stderr().is_terminal();
+    let mut log = |p: &rbcflow::scene::Progress| {
+        if terminal {
+            let frac = (p.time / p.end).clamp(0.0, 1.0);
+            let filled = (frac * 40.0).round() as usize;
+            eprint!(
+                "\r[{}{}] {:5.1} %  {}",
+                "#".repeat(filled),
+                " ".repeat(40 - filled),
+                100.0 * frac,
+                p.line
+            );
+            if frac >= 1.0 {
+                eprintln!();
+            }
+        } else {
+            eprintln!("{}", p.line);
+        }
+    };
+    let summary = rbcflow::scene::run(&resolved, &args.out, &mut log)?;
+    println!(
+        "{}",
+        json!({
+            "out": args.out.display().to_string(),
+            "steps": summary.steps,
+            "wall_s": summary.wall_s,
+            "regime": summary.classification.regime,
+            "frequency": summary.classification.frequency,
+            "volume_drift": summary.volume_drift,
+            "area_drift": summary.area_drift,
+        })
+    );
+    Ok(())
 }
 
 /// Prints benchmark records, one JSON object per line.
