@@ -5,14 +5,14 @@ mod common;
 
 use std::collections::HashMap;
 
-use common::{element_samples, Rng};
+use common::{element_samples, perturb};
 use rbcflow::mesh::{ControlMesh, Point};
 use rbcflow::surface::{child_coordinates, LoopSurface};
 
 /// A randomly perturbed control mesh at `level` (icosahedral topology).
 fn perturbed(level: usize, seed: u64) -> (LoopSurface, Vec<Point>) {
     let (mesh, pts) = ControlMesh::icosahedral(level);
-    let pts = Rng::new(seed).perturb(&pts, 0.05);
+    let pts = perturb(seed, &pts, 0.05);
     (LoopSurface::new(mesh), pts)
 }
 

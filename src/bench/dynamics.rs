@@ -8,44 +8,20 @@
 //! `tension_iterations` and `tension_mobility_calls` (incompressible bilayers), `repeats`.
 
 use serde_json::{json, Value};
-use thiserror::Error;
 
-use super::median_time;
-use crate::model::{Model, ModelError, ModelKind, ModelParams};
-use crate::shapes::{Axis, ShapeError, ShapeKind, ShapeSpec};
-use crate::stokes::{BackgroundFlow, StokesError, StokesParams, StokesSolver};
+use super::{check_level, median_time, BenchError};
+use crate::model::{Model, ModelKind, ModelParams};
+use crate::shapes::{Axis, ShapeKind, ShapeSpec};
+use crate::stokes::{BackgroundFlow, StokesParams, StokesSolver};
 
 /// Levels accepted by the benchmark.
 pub const LEVELS: (usize, usize) = (1, 4);
-
-/// Failure of the benchmark.
-#[derive(Debug, Error)]
-pub enum BenchError {
-    #[error("level {level} is out of range (allowed {min}..={max})")]
-    Level {
-        level: usize,
-        min: usize,
-        max: usize,
-    },
-    #[error(transparent)]
-    Shape(#[from] ShapeError),
-    #[error(transparent)]
-    Model(#[from] ModelError),
-    #[error(transparent)]
-    Stokes(#[from] StokesError),
-}
 
 /// Runs the benchmark at each level for the four models.
 pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
     let mut out = Vec::new();
     for &level in levels {
-        if !(LEVELS.0..=LEVELS.1).contains(&level) {
-            return Err(BenchError::Level {
-                level,
-                min: LEVELS.0,
-                max: LEVELS.1,
-            });
-        }
+        check_level(level, LEVELS)?;
         let spec = ShapeSpec {
             kind: ShapeKind::Biconcave,
             axis: Axis::Y,

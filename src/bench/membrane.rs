@@ -16,44 +16,22 @@
 use std::sync::Arc;
 
 use serde_json::{json, Value};
-use thiserror::Error;
 
-use super::median_time;
+use super::{check_level, median_time, BenchError};
 use crate::membrane::check::{directional_check, Xorshift};
 use crate::membrane::incompressibility::{nodal_areas, TensionParams};
 use crate::membrane::*;
 use crate::mesh::Point;
-use crate::shapes::{Axis, ShapeError, ShapeKind, ShapeSpec};
+use crate::shapes::{Axis, ShapeKind, ShapeSpec};
 
 /// Levels accepted by the benchmark.
 pub const LEVELS: (usize, usize) = (1, 5);
-
-/// Failure of the benchmark.
-#[derive(Debug, Error)]
-pub enum BenchError {
-    #[error("level {level} is out of range (allowed {min}..={max})")]
-    Level {
-        level: usize,
-        min: usize,
-        max: usize,
-    },
-    #[error(transparent)]
-    Shape(#[from] ShapeError),
-    #[error(transparent)]
-    Membrane(#[from] MembraneError),
-}
 
 /// Runs the benchmark at each level; returns the records in order.
 pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
     let mut out = Vec::new();
     for &level in levels {
-        if !(LEVELS.0..=LEVELS.1).contains(&level) {
-            return Err(BenchError::Level {
-                level,
-                min: LEVELS.0,
-                max: LEVELS.1,
-            });
-        }
+        check_level(level, LEVELS)?;
         out.extend(level_records(level)?);
     }
     Ok(out)

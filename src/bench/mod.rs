@@ -8,6 +8,41 @@ pub mod stokes;
 
 use std::time::Instant;
 
+use thiserror::Error;
+
+use crate::membrane::MembraneError;
+use crate::model::ModelError;
+use crate::shapes::ShapeError;
+use crate::stokes::StokesError;
+
+/// Failure of a benchmark.
+#[derive(Debug, Error)]
+pub enum BenchError {
+    #[error("level {level} is out of range (allowed {min}..={max})")]
+    Level {
+        level: usize,
+        min: usize,
+        max: usize,
+    },
+    #[error(transparent)]
+    Shape(#[from] ShapeError),
+    #[error(transparent)]
+    Membrane(#[from] MembraneError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    Stokes(#[from] StokesError),
+}
+
+/// Checks `level` against the benchmark's allowed range `(min, max)`.
+pub fn check_level(level: usize, (min, max): (usize, usize)) -> Result<(), BenchError> {
+    if (min..=max).contains(&level) {
+        Ok(())
+    } else {
+        Err(BenchError::Level { level, min, max })
+    }
+}
+
 /// Median wall time (seconds) of `repeats` runs of `f` (its last result is returned).
 pub(crate) fn median_time<T>(repeats: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut times = Vec::with_capacity(repeats.max(1));

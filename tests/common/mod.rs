@@ -1,27 +1,14 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use rbcflow::membrane::check::Xorshift;
 use rbcflow::mesh::Point;
 
-/// Deterministic pseudo-random numbers in [-1, 1) (xorshift64*), for perturbed shapes.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Self(seed.wrapping_mul(0x9E3779B97F4A7C15) | 1)
-    }
-    pub fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        let x = self.0.wrapping_mul(0x2545F4914F6CDD1D);
-        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    pub fn perturb(&mut self, pts: &[Point], amplitude: f64) -> Vec<Point> {
-        pts.iter()
-            .map(|p| p + Point::new(self.next(), self.next(), self.next()) * amplitude)
-            .collect()
-    }
+/// `pts` moved by deterministic pseudo-random offsets with components in
+/// `[-amplitude, amplitude)`.
+pub fn perturb(seed: u64, pts: &[Point], amplitude: f64) -> Vec<Point> {
+    let mut rng = Xorshift::new(seed);
+    pts.iter().map(|p| p + rng.point() * amplitude).collect()
 }
 
 /// Least-squares slope of log(err) against log(h) (the convergence rate).
