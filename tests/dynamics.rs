@@ -198,6 +198,7 @@ snapshots = [30.0]
     // The long axis lies in the extensional quadrant, rotated towards the flow.
     let incl = summary.samples[n - 1].inclination_over_pi;
     assert!(incl > 0.15 && incl < 0.25, "inclination {incl} pi");
+    println!("classification {:?}", summary.classification);
     assert_eq!(summary.classification.regime, Regime::TankTreading);
     // Tank-treading: material points in the shear plane turn in the sense of the vorticity.
     // Their rate is only indicative here: the window (t* = 15..30) covers 0.06 of a turn,

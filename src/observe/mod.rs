@@ -289,12 +289,23 @@ pub struct Classification {
     pub amplitude_over_pi: f64,
 }
 
+/// Largest half-range of `theta/pi` over the window that counts as a steady inclination
+/// (0.54 degrees). Measured: a neo-Hookean capsule settling into steady tank-treading
+/// (Ca = 0.05, t* = 15..30) has 1.4e-3; the Table 1 capsule one t* into its transient at
+/// Ca = 0.5 (scenes/capsule.toml) has 2.98e-3 and is therefore also called steady, on thin
+/// evidence. The criterion ignores the time scale of the flow (TODO: judge steadiness by
+/// the drift rate relative to the shear rate); `amplitude_over_pi` is reported with the
+/// regime so that a reader can judge.
+pub const STEADY_AMPLITUDE: f64 = 3e-3;
+
 /// Classifies from samples `(t, theta/pi)` over the second half of the run (the first half
 /// is taken as transient). Tumbling if `theta` changes by more than `pi` over the window
 /// (frequency from the passages through `theta = pi/2 (mod pi)`, so the window should span
-/// at least one full turn for an accurate value);
-/// otherwise tank-treading, with the oscillation frequency from the crossings of the mean
-/// (two per period) when at least three crossings exist.
+/// at least one full turn for an accurate value); tank-treading (swinging) with the
+/// oscillation frequency from the crossings of the mean (two per period) when at least
+/// three crossings exist; tank-treading with a steady inclination (frequency 0 here: the
+/// membrane rotation is measured by the markers) when the half-range stays below
+/// [`STEADY_AMPLITUDE`]; otherwise undetermined (the run is too short or still transient).
 pub fn classify(t: &[f64], theta_over_pi: &[f64]) -> Classification {
     let n = t.len().min(theta_over_pi.len());
     if n < 8 {
@@ -349,11 +360,22 @@ pub fn classify(t: &[f64], theta_over_pi: &[f64]) -> Classification {
             crossings.push(tw[k - 1] + s * (tw[k] - tw[k - 1]));
         }
     }
+    let amplitude = 0.5 * (hi - lo);
     let frequency = if crossings.len() >= 3 {
         let span = crossings[crossings.len() - 1] - crossings[0];
         0.5 * (crossings.len() - 1) as f64 / span
-    } else {
+    } else if amplitude <= STEADY_AMPLITUDE {
+        // Steady inclination (tank-treading without swinging): no oscillation to time.
         0.0
+    } else {
+        // Neither a turn nor an oscillation nor a steady angle in the window: the run is
+        // too short (or still transient) to tell.
+        return Classification {
+            regime: Regime::Undetermined,
+            frequency: f64::NAN,
+            mean_theta_over_pi: mean,
+            amplitude_over_pi: amplitude,
+        };
     };
     Classification {
         regime: Regime::TankTreading,
