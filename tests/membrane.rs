@@ -152,8 +152,8 @@ fn all_parts(
             .unwrap(),
         ),
         Box::new(Helfrich::new(quad.clone(), 5e-3, 4.0).unwrap()),
-        Box::new(AreaConstraint::new(quad.clone(), 167.0, 0.98 * s).unwrap()),
-        Box::new(VolumeConstraint::new(quad.clone(), 10.0, 0.97 * v).unwrap()),
+        Box::new(AreaConstraint::area(quad.clone(), 167.0, 0.98 * s).unwrap()),
+        Box::new(VolumeConstraint::volume(quad.clone(), 10.0, 0.97 * v).unwrap()),
         Box::new(SurfaceTension::new(quad.clone(), &gamma).unwrap()),
     ]
 }
@@ -1002,7 +1002,7 @@ fn invalid_inputs_are_reported() {
         Err(MembraneError::DegenerateReference { .. })
     ));
     assert!(LocalDrag::new(0.0).is_err());
-    assert!(AreaConstraint::new(quad.clone(), 1.0, -2.0).is_err());
+    assert!(AreaConstraint::area(quad.clone(), 1.0, -2.0).is_err());
 }
 
 /// Mass matrix: partition of unity (`sum M_ij = S`), symmetry, and the L2 projection of a

@@ -104,7 +104,7 @@ fn level_records(level: usize) -> Result<Vec<Value>, BenchError> {
             &shape.control,
         )?),
         Box::new(Helfrich::new(quad.clone(), 5e-3, 4.0)?),
-        Box::new(AreaConstraint::new(quad.clone(), 167.0, 0.98 * s)?),
+        Box::new(AreaConstraint::area(quad.clone(), 167.0, 0.98 * s)?),
     ];
     for part in &parts {
         let mut f = vec![Point::zeros(); n];

@@ -121,17 +121,34 @@ pub fn volume(
     }
 }
 
-/// Global area penalty `W = (k_s/2)(S - S0)^2/S0`.
-#[derive(Clone, Debug)]
-pub struct AreaConstraint {
-    quad: Arc<MembraneQuadrature>,
-    modulus: f64,
-    reference_area: f64,
+/// Which global quantity a [`GlobalConstraint`] penalises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GlobalMeasure {
+    /// Surface area `S`.
+    Area,
+    /// Enclosed volume `V`.
+    Volume,
 }
 
-impl AreaConstraint {
-    /// `k_s >= 0` (paper: `k_s = 1e3 uN/m`, i.e. about 167 in units of `mu_s`), `S0 > 0`.
-    pub fn new(
+/// Global penalty `W = (k/2)(Q - Q0)^2/Q0` on the area (`k = k_s`, tension
+/// `k_s (S - S0)/S0`) or the volume (`k = k_v`, pressure `k_v (V - V0)/V0`).
+#[derive(Clone, Debug)]
+pub struct GlobalConstraint {
+    quad: Arc<MembraneQuadrature>,
+    measure: GlobalMeasure,
+    modulus: f64,
+    reference: f64,
+}
+
+/// The global area constraint of the capsule models.
+pub type AreaConstraint = GlobalConstraint;
+/// A global volume constraint.
+pub type VolumeConstraint = GlobalConstraint;
+
+impl GlobalConstraint {
+    /// Area penalty: `k_s >= 0` (paper: `k_s = 1e3 uN/m`, i.e. about 167 in units of
+    /// `mu_s`), `S0 > 0`.
+    pub fn area(
         quad: Arc<MembraneQuadrature>,
         modulus: f64,
         reference_area: f64,
@@ -140,54 +157,14 @@ impl AreaConstraint {
         check_positive("reference_area", reference_area, false)?;
         Ok(Self {
             quad,
+            measure: GlobalMeasure::Area,
             modulus,
-            reference_area,
+            reference: reference_area,
         })
     }
 
-    /// The isotropic tension `k_s (S - S0)/S0` at `ctrl`.
-    pub fn tension(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
-        let s = area(&self.quad, ctrl, None)?;
-        Ok(quadratic_penalty(self.modulus, s, self.reference_area).1)
-    }
-}
-
-impl MembraneEnergy for AreaConstraint {
-    fn name(&self) -> &'static str {
-        "area"
-    }
-
-    fn energy(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
-        let s = area(&self.quad, ctrl, None)?;
-        Ok(quadratic_penalty(self.modulus, s, self.reference_area).0)
-    }
-
-    fn forces(&self, ctrl: &[Point], forces: &mut [Point]) -> Result<f64, MembraneError> {
-        let s = area(&self.quad, ctrl, Some(forces))?;
-        let (w, t) = quadratic_penalty(self.modulus, s, self.reference_area);
-        forces.iter_mut().for_each(|f| *f *= -t);
-        Ok(w)
-    }
-}
-
-/// `W = (k/2)(Q - Q0)^2/Q0` and its derivative `dW/dQ = k (Q - Q0)/Q0` (the tension for
-/// `Q` = area, the pressure for `Q` = volume).
-fn quadratic_penalty(modulus: f64, value: f64, reference: f64) -> (f64, f64) {
-    let d = value - reference;
-    (0.5 * modulus * d * d / reference, modulus * d / reference)
-}
-
-/// Global volume penalty `W = (k_v/2)(V - V0)^2/V0`.
-#[derive(Clone, Debug)]
-pub struct VolumeConstraint {
-    quad: Arc<MembraneQuadrature>,
-    modulus: f64,
-    reference_volume: f64,
-}
-
-impl VolumeConstraint {
-    /// `k_v >= 0`, `V0 > 0`.
-    pub fn new(
+    /// Volume penalty: `k_v >= 0`, `V0 > 0`.
+    pub fn volume(
         quad: Arc<MembraneQuadrature>,
         modulus: f64,
         reference_volume: f64,
@@ -196,28 +173,51 @@ impl VolumeConstraint {
         check_positive("reference_volume", reference_volume, false)?;
         Ok(Self {
             quad,
+            measure: GlobalMeasure::Volume,
             modulus,
-            reference_volume,
+            reference: reference_volume,
         })
+    }
+
+    /// The measured quantity, and its gradient into `grad` if given.
+    fn measure(&self, ctrl: &[Point], grad: Option<&mut [Point]>) -> Result<f64, MembraneError> {
+        match self.measure {
+            GlobalMeasure::Area => area(&self.quad, ctrl, grad),
+            GlobalMeasure::Volume => volume(&self.quad, ctrl, grad),
+        }
+    }
+
+    /// `dW/dQ = k (Q - Q0)/Q0` at `ctrl`: the isotropic tension of an area constraint, the
+    /// pressure of a volume constraint.
+    pub fn tension(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
+        Ok(quadratic_penalty(self.modulus, self.measure(ctrl, None)?, self.reference).1)
     }
 }
 
-impl MembraneEnergy for VolumeConstraint {
+impl MembraneEnergy for GlobalConstraint {
     fn name(&self) -> &'static str {
-        "volume"
+        match self.measure {
+            GlobalMeasure::Area => "area",
+            GlobalMeasure::Volume => "volume",
+        }
     }
 
     fn energy(&self, ctrl: &[Point]) -> Result<f64, MembraneError> {
-        let v = volume(&self.quad, ctrl, None)?;
-        Ok(quadratic_penalty(self.modulus, v, self.reference_volume).0)
+        Ok(quadratic_penalty(self.modulus, self.measure(ctrl, None)?, self.reference).0)
     }
 
     fn forces(&self, ctrl: &[Point], forces: &mut [Point]) -> Result<f64, MembraneError> {
-        let v = volume(&self.quad, ctrl, Some(forces))?;
-        let (w, p) = quadratic_penalty(self.modulus, v, self.reference_volume);
-        forces.iter_mut().for_each(|f| *f *= -p);
+        let q = self.measure(ctrl, Some(forces))?;
+        let (w, t) = quadratic_penalty(self.modulus, q, self.reference);
+        forces.iter_mut().for_each(|f| *f *= -t);
         Ok(w)
     }
+}
+
+/// `W = (k/2)(Q - Q0)^2/Q0` and its derivative `dW/dQ = k (Q - Q0)/Q0`.
+fn quadratic_penalty(modulus: f64, value: f64, reference: f64) -> (f64, f64) {
+    let d = value - reference;
+    (0.5 * modulus * d * d / reference, modulus * d / reference)
 }
 
 /// `W = int_S gamma dS` for a tension field `gamma = sum_j gamma_j N_j` (held fixed).

@@ -62,7 +62,7 @@ use crate::quadrature::QuadratureError;
 use crate::surface::{LoopSurface, SurfacePoint};
 use crate::tabulate::{QuadPoint, QuadratureParams, Tabulation};
 
-pub use area::{AreaConstraint, SurfaceTension, VolumeConstraint};
+pub use area::{AreaConstraint, GlobalConstraint, GlobalMeasure, SurfaceTension, VolumeConstraint};
 pub use helfrich::Helfrich;
 pub use hyperelastic::{Hyperelastic, HyperelasticLaw};
 pub use incompressibility::{Divergence, TensionParams, TensionSolution, TensionSolver};

@@ -453,7 +453,7 @@ impl Model {
         };
         let area = if b.area_modulus > 0.0 {
             let s0 = crate::membrane::area::area(&quad, &reference, None)?;
-            Some(AreaConstraint::new(quad.clone(), b.area_modulus, s0)?)
+            Some(AreaConstraint::area(quad.clone(), b.area_modulus, s0)?)
         } else {
             None
         };

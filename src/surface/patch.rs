@@ -308,24 +308,13 @@ impl IrregularRule {
     /// Weights over the `n + 6` patch points at patch coordinates `(v, w)`, `v + w >=`
     /// [`MIN_CORNER_DISTANCE`] (checked by the caller).
     pub fn weights(&self, v: f64, w: f64) -> PatchWeights {
-        let (mut v, mut w) = (v, w);
-        let mut levels = 0u32;
-        while v + w < 0.5 {
-            v *= 2.0;
-            w *= 2.0;
-            levels += 1;
-        }
-        // Now at the level `levels` patch; one more subdivision selects a regular sub-patch.
-        let (sub, vl, wl, sign) = if v >= 0.5 {
-            (0, 2.0 * v - 1.0, 2.0 * w, 1.0)
-        } else if w >= 0.5 {
-            (1, 2.0 * v, 2.0 * w - 1.0, 1.0)
-        } else {
-            (2, 1.0 - 2.0 * v, 1.0 - 2.0 * w, -1.0)
-        };
-        let b = boxspline::evaluate(vl, wl);
-        let s1 = sign * 2f64.powi(levels as i32 + 1);
-        let s2 = 4f64.powi(levels as i32 + 1);
+        let SubPatch {
+            levels,
+            sub,
+            b,
+            s1,
+            s2,
+        } = locate(v, w);
         let sources: [(&[f64; 12], f64); 6] = [
             (&b.value, 1.0),
             (&b.dv, s1),
@@ -353,6 +342,41 @@ impl IrregularRule {
                 })
                 .collect::<Vec<f64>>()
         })
+    }
+}
+
+/// Where patch point `(v, w)` falls: after `levels` corner subdivisions (until
+/// `v + w >= 1/2`) and one more, in regular sub-patch `sub` (A, B, C), with the box-spline
+/// values there and the factors of the first (`s1`, signed) and second (`s2`) derivatives.
+struct SubPatch {
+    levels: u32,
+    sub: usize,
+    b: boxspline::BoxSplineValues,
+    s1: f64,
+    s2: f64,
+}
+
+fn locate(v: f64, w: f64) -> SubPatch {
+    let (mut v, mut w) = (v, w);
+    let mut levels = 0u32;
+    while v + w < 0.5 {
+        v *= 2.0;
+        w *= 2.0;
+        levels += 1;
+    }
+    let (sub, vl, wl, sign) = if v >= 0.5 {
+        (0, 2.0 * v - 1.0, 2.0 * w, 1.0)
+    } else if w >= 0.5 {
+        (1, 2.0 * v, 2.0 * w - 1.0, 1.0)
+    } else {
+        (2, 1.0 - 2.0 * v, 1.0 - 2.0 * w, -1.0)
+    };
+    SubPatch {
+        levels,
+        sub,
+        b: boxspline::evaluate(vl, wl),
+        s1: sign * 2f64.powi(levels as i32 + 1),
+        s2: 4f64.powi(levels as i32 + 1),
     }
 }
 
@@ -414,22 +438,13 @@ mod tests {
     fn reference_weights(rule: &IrregularRule, v: f64, w: f64) -> PatchWeights {
         let (n, k) = (rule.n, rule.n + 6);
         let (abar, picks) = local_stencils(n);
-        let (mut v, mut w, mut m) = (v, w, 0);
-        while v + w < 0.5 {
-            v *= 2.0;
-            w *= 2.0;
-            m += 1;
-        }
-        let (sub, vl, wl, sign) = if v >= 0.5 {
-            (0, 2.0 * v - 1.0, 2.0 * w, 1.0)
-        } else if w >= 0.5 {
-            (1, 2.0 * v, 2.0 * w - 1.0, 1.0)
-        } else {
-            (2, 1.0 - 2.0 * v, 1.0 - 2.0 * w, -1.0)
-        };
-        let b = boxspline::evaluate(vl, wl);
-        let s1 = sign * 2f64.powi(m + 1);
-        let s2 = 4f64.powi(m + 1);
+        let SubPatch {
+            levels: m,
+            sub,
+            b,
+            s1,
+            s2,
+        } = locate(v, w);
         let back = |y: &[f64], rows: usize| {
             let mut out = vec![0.0; k];
             for (row, &yi) in abar[..rows].iter().zip(y) {
