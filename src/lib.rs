@@ -7,7 +7,8 @@
 //! [`surface`] (exact Loop evaluation, limit masks, differential geometry) ->
 //! [`quadrature`] and [`tabulate`] (basis at quadrature points) -> [`measures`] (area,
 //! volume, moments) -> [`shapes`] (sphere, spheroid, Evans-Fung discocyte) -> [`sample`]
-//! (display triangulations) -> [`io`] (VTU). Physics modules do no I/O.
+//! (display triangulations) -> [`io`] (VTU). Physics modules do no I/O. [`plot`] draws
+//! figures (PNG and SVG) from plain data and knows no physics.
 
 pub mod bench;
 pub mod error;
@@ -18,6 +19,7 @@ pub mod membrane;
 pub mod mesh;
 pub mod model;
 pub mod observe;
+pub mod plot;
 pub mod quadrature;
 pub mod sample;
 pub mod scene;

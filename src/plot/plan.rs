@@ -1,0 +1,278 @@
+//! Checking a [`Figure`] and settling everything about it that is not drawing: ranges,
+//! ticks, pixel boxes, legend corners. A figure that passes here can be drawn.
+
+use super::layout::{self, text, FigureLayout};
+use super::scale::{self, Scale, Ticks};
+use super::{Figure, Panel, PlotError};
+
+/// Smallest cell accepted, in pixels.
+const MIN_CELL: (u32, u32) = (160, 120);
+
+/// Where a panel's legend goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Corner {
+    UpperRight,
+    UpperLeft,
+    LowerRight,
+    LowerLeft,
+}
+
+/// One panel, ready to draw.
+#[derive(Clone, Debug)]
+pub(crate) struct PanelPlan<'a> {
+    pub panel: &'a Panel,
+    pub cell: ((i32, i32), (u32, u32)),
+    pub y_label_area: u32,
+    /// Plot box: top-left and size in pixels.
+    pub plot: ((i32, i32), (u32, u32)),
+    pub scales: (Scale, Scale),
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub x_ticks: Ticks,
+    pub y_ticks: Ticks,
+    pub legend_corner: Corner,
+}
+
+/// A whole figure, ready to draw.
+#[derive(Clone, Debug)]
+pub(crate) struct FigurePlan<'a> {
+    pub fig: &'a Figure,
+    pub layout: FigureLayout,
+    pub panels: Vec<PanelPlan<'a>>,
+}
+
+impl<'a> FigurePlan<'a> {
+    /// Checks `fig` and plans every panel.
+    pub fn new(fig: &'a Figure) -> Result<Self, PlotError> {
+        check_grid(fig)?;
+        let layout = FigureLayout::new(fig);
+        let panels = fig
+            .panels
+            .iter()
+            .enumerate()
+            .map(|(i, p)| plan_panel(p, i, layout.cell(fig, i)))
+            .collect::<Result<_, _>>()?;
+        Ok(FigurePlan {
+            fig,
+            layout,
+            panels,
+        })
+    }
+}
+
+fn check_grid(fig: &Figure) -> Result<(), PlotError> {
+    let (w, h) = fig.panel_size;
+    if fig.rows == 0 || fig.cols == 0 {
+        return Err(PlotError::Layout(format!(
+            "a {} x {} grid has no cell",
+            fig.rows, fig.cols
+        )));
+    }
+    if w < MIN_CELL.0 || h < MIN_CELL.1 {
+        return Err(PlotError::Layout(format!(
+            "panel size {w} x {h} is below the minimum {} x {}",
+            MIN_CELL.0, MIN_CELL.1
+        )));
+    }
+    if fig.panels.is_empty() {
+        return Err(PlotError::Layout("the figure has no panel".into()));
+    }
+    if fig.panels.len() > fig.rows * fig.cols {
+        return Err(PlotError::Layout(format!(
+            "{} panels do not fit a {} x {} grid",
+            fig.panels.len(),
+            fig.rows,
+            fig.cols
+        )));
+    }
+    Ok(())
+}
+
+fn plan_panel(
+    panel: &Panel,
+    index: usize,
+    cell: ((i32, i32), (u32, u32)),
+) -> Result<PanelPlan<'_>, PlotError> {
+    let scales = (Scale { log: panel.x.log }, Scale { log: panel.y.log });
+    let bad = |axis: &'static str, reason: String| PlotError::BadAxis {
+        panel: index,
+        axis,
+        reason,
+    };
+    let xr = explicit_range(panel.x.range, scales.0).map_err(|r| bad("x", r))?;
+    let yr = explicit_range(panel.y.range, scales.1).map_err(|r| bad("y", r))?;
+    let admitted = |&(a, b): &(f64, f64)| scales.0.admits(a) && scales.1.admits(b);
+    let all_points = || {
+        panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| admitted(p))
+    };
+    if all_points().next().is_none() {
+        return Err(PlotError::EmptyPanel { panel: index });
+    }
+    let within = |v: f64, r: Option<(f64, f64)>| r.map_or(true, |(lo, hi)| v >= lo && v <= hi);
+    let refs = |vertical: bool| {
+        panel
+            .ref_lines
+            .iter()
+            .filter(move |r| r.vertical == vertical)
+            .map(|r| r.at)
+    };
+    let x = match xr {
+        Some(r) => r,
+        None => {
+            let xs = all_points()
+                .filter(|p| within(p.1, yr))
+                .map(|p| p.0)
+                .chain(refs(true));
+            scale::auto_range(xs, scales.0).ok_or(PlotError::EmptyPanel { panel: index })?
+        }
+    };
+    let y = match yr {
+        Some(r) => r,
+        None => {
+            let ys = all_points()
+                .filter(|p| within(p.0, Some(x)))
+                .map(|p| p.1)
+                .chain(refs(false));
+            scale::auto_range(ys, scales.1).ok_or(PlotError::EmptyPanel { panel: index })?
+        }
+    };
+    if panel.equal_aspect && (panel.x.log || panel.y.log) {
+        return Err(bad(
+            if panel.x.log { "x" } else { "y" },
+            "equal_aspect needs linear axes".into(),
+        ));
+    }
+    let drawable = panel.series.iter().any(|s| {
+        !scale::visible_points(&s.points, scales, x, y).is_empty()
+            || !scale::line_pieces(&s.points, scales, x, y).is_empty()
+    });
+    if !drawable {
+        return Err(PlotError::EmptyPanel { panel: index });
+    }
+    // Ticks decide the width of the y label area, which decides the box, which (with
+    // equal_aspect) decides the ranges: two rounds settle it.
+    let mut y_label_area = layout::Y_LABEL_AREA_MIN;
+    let mut plan = None;
+    for _ in 0..2 {
+        let plot = layout::plot_box(cell, y_label_area);
+        let (w, h) = (plot.1 .0.max(1) as f64, plot.1 .1.max(1) as f64);
+        let (x, y) = if panel.equal_aspect {
+            scale::equalize(x, y, w, h)
+        } else {
+            (x, y)
+        };
+        // Pixels per labelled tick: decade labels are narrower than decimals.
+        let x_spacing = if scales.0.log { 55.0 } else { 75.0 };
+        let x_ticks = scale::ticks(x, scales.0, ((w / x_spacing) as usize).clamp(2, 10));
+        let y_ticks = scale::ticks(y, scales.1, ((h / 38.0) as usize).clamp(2, 10));
+        let widest = y_ticks
+            .labels
+            .iter()
+            .map(|l| layout::text_width(l, text::TICK))
+            .max()
+            .unwrap_or(0);
+        let needed = widest + layout::MAJOR_TICK as u32 + 10 + (1.4 * text::AXIS_LABEL) as u32;
+        plan = Some((plot, x, y, x_ticks, y_ticks));
+        if needed <= y_label_area {
+            break;
+        }
+        y_label_area = needed;
+    }
+    let (plot, x, y, x_ticks, y_ticks) = plan.expect("planned at least once");
+    let legend_corner = legend_corner(panel, scales, x, y, plot.1);
+    Ok(PanelPlan {
+        panel,
+        cell,
+        y_label_area,
+        plot,
+        scales,
+        x,
+        y,
+        x_ticks,
+        y_ticks,
+        legend_corner,
+    })
+}
+
+/// A given range, checked: finite, increasing, positive on a log axis.
+fn explicit_range(range: Option<(f64, f64)>, scale: Scale) -> Result<Option<(f64, f64)>, String> {
+    let Some((lo, hi)) = range else {
+        return Ok(None);
+    };
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(format!("range ({lo}, {hi}) must be finite and increasing"));
+    }
+    if scale.log && lo <= 0.0 {
+        return Err(format!("log range ({lo}, {hi}) must be positive"));
+    }
+    Ok(Some((lo, hi)))
+}
+
+/// The corner whose legend-sized patch covers the fewest data samples (points and
+/// points along the lines), preferring upper right, upper left, lower right, lower left.
+fn legend_corner(
+    panel: &Panel,
+    scales: (Scale, Scale),
+    x: (f64, f64),
+    y: (f64, f64),
+    plot: (u32, u32),
+) -> Corner {
+    let labels: Vec<&str> = panel
+        .series
+        .iter()
+        .filter_map(|s| s.label.as_deref())
+        .collect();
+    let widest = labels
+        .iter()
+        .map(|l| layout::text_width(l, text::LEGEND))
+        .max()
+        .unwrap_or(0);
+    let fw = ((widest + 50) as f64 / plot.0.max(1) as f64).min(1.0);
+    let fh = ((labels.len() as u32 * 22 + 16) as f64 / plot.1.max(1) as f64).min(1.0);
+    let unit =
+        |v: f64, r: (f64, f64), s: Scale| (s.fwd(v) - s.fwd(r.0)) / (s.fwd(r.1) - s.fwd(r.0));
+    let mut samples: Vec<(f64, f64)> = Vec::new();
+    for s in &panel.series {
+        samples.extend(scale::visible_points(&s.points, scales, x, y));
+        for piece in scale::line_pieces(&s.points, scales, x, y) {
+            for w in piece.windows(2) {
+                let (p, q) = (
+                    (scales.0.fwd(w[0].0), scales.1.fwd(w[0].1)),
+                    (scales.0.fwd(w[1].0), scales.1.fwd(w[1].1)),
+                );
+                samples.extend((1..10).map(|k| {
+                    let t = k as f64 / 10.0;
+                    (
+                        scales.0.inv(p.0 + t * (q.0 - p.0)),
+                        scales.1.inv(p.1 + t * (q.1 - p.1)),
+                    )
+                }));
+            }
+        }
+    }
+    let count = |right: bool, upper: bool| {
+        samples
+            .iter()
+            .filter(|&&(a, b)| {
+                let (u, v) = (unit(a, x, scales.0), unit(b, y, scales.1));
+                let in_x = if right { u >= 1.0 - fw } else { u <= fw };
+                let in_y = if upper { v >= 1.0 - fh } else { v <= fh };
+                in_x && in_y
+            })
+            .count()
+    };
+    [
+        (Corner::UpperRight, count(true, true)),
+        (Corner::UpperLeft, count(false, true)),
+        (Corner::LowerRight, count(true, false)),
+        (Corner::LowerLeft, count(false, false)),
+    ]
+    .into_iter()
+    .min_by_key(|&(_, n)| n)
+    .map(|(c, _)| c)
+    .unwrap_or(Corner::UpperRight)
+}

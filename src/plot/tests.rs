@@ -1,0 +1,470 @@
+//! Tests of the figure module: files, sizes, colours, gaps, log axes, errors, font.
+
+use std::path::{Path, PathBuf};
+
+use super::plan::FigurePlan;
+use super::{colors, font, render, Axis, Figure, Panel, PlotError, RefLine, Rgb, Series};
+
+/// A fresh directory for one test's files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rbcflow-plot-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A decoded 8-bit RGB PNG.
+struct Image {
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+}
+
+impl Image {
+    fn read(path: &Path) -> Image {
+        let bytes = std::fs::read(path).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+        assert_eq!(&bytes[12..16], b"IHDR");
+        let be = |i: usize| u32::from_be_bytes(bytes[i..i + 4].try_into().unwrap());
+        let (w, h) = (be(16), be(20));
+        let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+            .read_info()
+            .unwrap();
+        let mut rgb = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut rgb).unwrap();
+        assert_eq!((info.width, info.height), (w, h));
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        assert_eq!(info.bit_depth, png::BitDepth::Eight);
+        rgb.truncate(info.buffer_size());
+        Image {
+            width: w,
+            height: h,
+            rgb,
+        }
+    }
+    fn at(&self, x: u32, y: u32) -> Rgb {
+        let i = 3 * (y * self.width + x) as usize;
+        Rgb(self.rgb[i], self.rgb[i + 1], self.rgb[i + 2])
+    }
+    /// Pixels of exactly `c` in columns `xs` and rows `ys`.
+    fn count(&self, c: Rgb, xs: std::ops::Range<u32>, ys: std::ops::Range<u32>) -> usize {
+        xs.flat_map(|x| ys.clone().map(move |y| (x, y)))
+            .filter(|&(x, y)| self.at(x, y) == c)
+            .count()
+    }
+    fn count_all(&self, c: Rgb) -> usize {
+        self.count(c, 0..self.width, 0..self.height)
+    }
+}
+
+/// A hand check that `svg` is one well-formed XML element tree rooted at `<svg`:
+/// tags balance, attribute values are quoted, and `&` only starts an entity.
+fn check_svg(svg: &str) {
+    let body = svg.trim_start();
+    let body = match body.strip_prefix("<?xml") {
+        Some(rest) => rest[rest.find("?>").expect("xml declaration closes") + 2..].trim_start(),
+        None => body,
+    };
+    assert!(
+        body.starts_with("<svg"),
+        "SVG starts with <svg: {}",
+        &body[..body.len().min(40)]
+    );
+    let mut stack: Vec<String> = Vec::new();
+    let mut roots = 0;
+    let mut rest = body;
+    while let Some(open) = rest.find('<') {
+        check_entities(&rest[..open]);
+        rest = &rest[open..];
+        if let Some(r) = rest.strip_prefix("<!--") {
+            rest = &r[r.find("-->").expect("comment closes") + 3..];
+            continue;
+        }
+        // Find the tag's closing '>' outside quotes.
+        let (mut quote, mut end) = (None, None);
+        for (i, c) in rest.char_indices().skip(1) {
+            match (quote, c) {
+                (None, '"' | '\'') => quote = Some(c),
+                (Some(q), c) if c == q => quote = None,
+                (None, '<') => panic!("'<' inside a tag: {}", &rest[..i]),
+                (None, '>') => {
+                    end = Some(i);
+                    break;
+                }
+                _ => {}
+            }
+        }
+        let end = end.expect("tag closes");
+        let tag = &rest[1..end];
+        rest = &rest[end + 1..];
+        if let Some(name) = tag.strip_prefix('/') {
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "closing tag matches"
+            );
+            continue;
+        }
+        let name: String = tag
+            .chars()
+            .take_while(|c| !c.is_whitespace() && *c != '/')
+            .collect();
+        assert!(!name.is_empty(), "tag has a name: <{tag}>");
+        if stack.is_empty() {
+            roots += 1;
+        }
+        if !tag.ends_with('/') {
+            stack.push(name);
+        }
+    }
+    check_entities(rest);
+    assert!(stack.is_empty(), "unclosed tags: {stack:?}");
+    assert_eq!(roots, 1, "one root element");
+}
+
+fn check_entities(text: &str) {
+    for (i, _) in text.match_indices('&') {
+        let tail = &text[i..];
+        let ok = ["&amp;", "&lt;", "&gt;", "&quot;", "&apos;", "&#"]
+            .iter()
+            .any(|e| tail.starts_with(e));
+        assert!(ok, "bare '&' in {}", &tail[..tail.len().min(20)]);
+    }
+}
+
+fn wave(phase: f64) -> Vec<(f64, f64)> {
+    (0..=60)
+        .map(|i| i as f64 * 0.1)
+        .map(|t| (t, (t + phase).sin()))
+        .collect()
+}
+
+fn two_panels() -> Figure {
+    let a = Panel::new(Axis::linear("t*"), Axis::linear("θ/π"))
+        .letter("(a)")
+        .title("tumbling, λ = 6.67")
+        .series(Series::line(colors::CAPSULE, wave(0.0)).label("capsule"))
+        .series(Series::dashed(colors::VESICLE_CAPSULE, wave(1.0)).label("vesicle-capsule"))
+        .series(Series::points(colors::CAPSULE_CAPSULE, wave(2.0)).label("capsule-capsule"))
+        .series(Series::line_points(colors::VESICLE, wave(3.0)).label("vesicle"))
+        .legend(true);
+    let b = Panel::new(Axis::log("Ca"), Axis::linear("D"))
+        .letter("(b)")
+        .series(Series::line_points(
+            colors::CAPSULE,
+            [(1e-3, 0.1), (1e-2, 0.2), (1e-1, 0.35), (1.0, 0.5)],
+        ))
+        .ref_line(RefLine::vertical(5e-3, colors::GREY).label("table 1"));
+    Figure::new(1, 2)
+        .title("Sample: ε, φ, γ")
+        .caption_note("Synthetic data.")
+        .panel(a)
+        .panel(b)
+}
+
+#[test]
+fn two_panel_figure_writes_png_and_svg_of_the_requested_size() {
+    let dir = scratch("two");
+    let (png, svg) = (dir.join("nested/fig.png"), dir.join("other/fig.svg"));
+    let fig = two_panels();
+    let started = std::time::Instant::now();
+    render(&fig, &png, &svg).unwrap();
+    eprintln!("two-panel PNG + SVG in {:?}", started.elapsed());
+    let img = Image::read(&png);
+    assert_eq!((img.width, img.height), fig.pixel_size());
+    assert_eq!(img.width, 2 * 480);
+    assert!(img.height > 360, "title and note strips add height");
+    assert!(
+        img.count_all(Rgb(255, 255, 255)) < (img.width * img.height) as usize,
+        "not blank"
+    );
+    for c in [
+        colors::VESICLE,
+        colors::CAPSULE,
+        colors::VESICLE_CAPSULE,
+        colors::CAPSULE_CAPSULE,
+    ] {
+        assert!(img.count_all(c) > 20, "series colour {c:?} present");
+    }
+    let text = std::fs::read_to_string(&svg).unwrap();
+    check_svg(&text);
+    for label in ["θ/π", "t*", "capsule-capsule", "(a)", "table 1", "10⁻²"] {
+        assert!(text.contains(label), "SVG has the text {label}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn a_panel_without_drawable_data_is_an_error_and_nothing_is_written() {
+    let dir = scratch("empty");
+    let (png, svg) = (dir.join("e.png"), dir.join("e.svg"));
+    let good = Panel::new(Axis::linear("x"), Axis::linear("y"))
+        .series(Series::line(colors::BLACK, wave(0.0)));
+    let empties = [
+        Panel::new(Axis::linear("x"), Axis::linear("y")),
+        Panel::new(Axis::linear("x"), Axis::linear("y"))
+            .series(Series::line(colors::BLACK, [(f64::NAN, 1.0)])),
+        Panel::new(Axis::log("x"), Axis::linear("y"))
+            .series(Series::points(colors::BLACK, [(0.0, 1.0), (-1.0, 2.0)])),
+        Panel::new(Axis::linear("x").range(10.0, 11.0), Axis::linear("y"))
+            .series(Series::points(colors::BLACK, wave(0.0)))
+            .ref_line(RefLine::vertical(10.5, colors::GREY)),
+    ];
+    for empty in empties {
+        let fig = Figure::new(1, 2).panel(good.clone()).panel(empty);
+        let err = render(&fig, &png, &svg).unwrap_err();
+        assert!(matches!(err, PlotError::EmptyPanel { panel: 1 }), "{err}");
+    }
+    assert!(!dir.exists(), "no file or directory written");
+}
+
+#[test]
+fn a_non_finite_point_leaves_a_gap_in_the_line() {
+    let dir = scratch("gap");
+    let (png, svg) = (dir.join("g.png"), dir.join("g.svg"));
+    let pts = [
+        (0.0, 1.0),
+        (1.0, 1.0),
+        (2.0, f64::NAN),
+        (3.0, 1.0),
+        (4.0, 1.0),
+    ];
+    let panel = Panel::new(
+        Axis::linear("x").range(0.0, 4.0),
+        Axis::linear("y").range(-0.5, 2.0),
+    )
+    .series(Series::line(colors::VESICLE_CAPSULE, pts));
+    let fig = Figure::single(panel);
+    render(&fig, &png, &svg).unwrap();
+    let img = Image::read(&png);
+    let plan = FigurePlan::new(&fig).unwrap();
+    let ((x0, y0), (w, h)) = plan.panels[0].plot;
+    let col = |x: f64| (x0 as f64 + x / 4.0 * (w - 1) as f64) as u32;
+    let rows = y0 as u32 + 2..(y0 as u32 + h - 2);
+    let red = colors::VESICLE_CAPSULE;
+    assert!(
+        img.count(red, col(0.3)..col(0.7), rows.clone()) > 0,
+        "line drawn where data is"
+    );
+    assert!(
+        img.count(red, col(3.3)..col(3.7), rows.clone()) > 0,
+        "line drawn after the gap"
+    );
+    assert_eq!(
+        img.count(red, col(1.2)..col(2.8), rows),
+        0,
+        "nothing drawn across the NaN, at 0 or elsewhere"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn log_axes_ignore_non_positive_values_and_label_decades() {
+    let dir = scratch("log");
+    let (png, svg) = (dir.join("l.png"), dir.join("l.svg"));
+    // (20, 0) is not drawable on the log y axis, so it does not widen the x range.
+    let pts = [
+        (-1.0, 1.0),
+        (0.0, 2.0),
+        (1e-3, 1e-2),
+        (1e-1, 1.0),
+        (10.0, 1e2),
+        (20.0, 0.0),
+    ];
+    let panel = Panel::new(Axis::log("Ca"), Axis::log("energy"))
+        .series(Series::line_points(colors::CAPSULE, pts));
+    let fig = Figure::single(panel);
+    let plan = FigurePlan::new(&fig).unwrap();
+    let p = &plan.panels[0];
+    assert!(
+        p.x.0 > 5e-4 && p.x.0 < 1e-3 && p.x.1 > 10.0 && p.x.1 < 20.0,
+        "x range {:?}",
+        p.x
+    );
+    assert!(
+        p.y.0 > 5e-3 && p.y.0 < 1e-2 && p.y.1 > 1e2 && p.y.1 < 2e2,
+        "y range {:?}",
+        p.y
+    );
+    assert_eq!(p.x_ticks.labels, ["10⁻³", "10⁻²", "10⁻¹", "10⁰", "10¹"]);
+    render(&fig, &png, &svg).unwrap();
+    assert!(Image::read(&png).count_all(colors::CAPSULE) > 20);
+    check_svg(&std::fs::read_to_string(&svg).unwrap());
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn unusable_axes_and_layouts_are_errors() {
+    let data = || Series::line(colors::BLACK, wave(0.0));
+    let with = |x: Axis, y: Axis| Figure::single(Panel::new(x, y).series(data()));
+    let bad_axis = |fig: Figure| {
+        matches!(
+            FigurePlan::new(&fig).unwrap_err(),
+            PlotError::BadAxis { panel: 0, .. }
+        )
+    };
+    assert!(bad_axis(with(
+        Axis::log("x").range(0.0, 1.0),
+        Axis::linear("y")
+    )));
+    assert!(bad_axis(with(
+        Axis::linear("x"),
+        Axis::linear("y").range(1.0, -1.0)
+    )));
+    assert!(bad_axis(with(
+        Axis::linear("x").range(0.0, f64::NAN),
+        Axis::linear("y")
+    )));
+    let eq = Figure::single(
+        Panel::new(Axis::log("x"), Axis::linear("y"))
+            .series(data())
+            .equal_aspect(true),
+    );
+    assert!(bad_axis(eq));
+    let panel = Panel::new(Axis::linear("x"), Axis::linear("y")).series(data());
+    let layout = |fig: Figure| matches!(FigurePlan::new(&fig).unwrap_err(), PlotError::Layout(_));
+    assert!(layout(
+        Figure::new(1, 1).panel(panel.clone()).panel(panel.clone())
+    ));
+    assert!(layout(Figure::new(0, 1)));
+    assert!(layout(Figure::new(1, 1)));
+    assert!(layout(Figure::single(panel.clone()).panel_size(10, 10)));
+    let dir = scratch("path");
+    let err = render(
+        &Figure::single(panel),
+        &dir.join("f.jpg"),
+        &dir.join("f.svg"),
+    )
+    .unwrap_err();
+    assert!(matches!(err, PlotError::Path { .. }), "{err}");
+}
+
+#[test]
+fn equal_aspect_gives_both_axes_one_scale() {
+    let circle: Vec<(f64, f64)> = (0..=64)
+        .map(|i| i as f64 * std::f64::consts::TAU / 64.0)
+        .map(|t| (t.cos(), t.sin()))
+        .collect();
+    let panel = Panel::new(Axis::linear("x*"), Axis::linear("y*"))
+        .series(Series::line(colors::CAPSULE, circle))
+        .equal_aspect(true);
+    let fig = Figure::single(panel);
+    let plan = FigurePlan::new(&fig).unwrap();
+    let p = &plan.panels[0];
+    let (_, (w, h)) = p.plot;
+    let (ux, uy) = ((p.x.1 - p.x.0) / w as f64, (p.y.1 - p.y.0) / h as f64);
+    assert!(
+        (ux / uy - 1.0).abs() < 1e-12,
+        "units per pixel {ux} vs {uy}"
+    );
+    assert!(
+        p.x.1 - p.x.0 > p.y.1 - p.y.0,
+        "the wide box shows more x than y"
+    );
+}
+
+#[test]
+fn text_uses_only_the_embedded_font() {
+    use ab_glyph::Font;
+    use plotters::style::IntoFont;
+    font::ensure_registered().unwrap();
+    // Every glyph the figures write is in the embedded font.
+    let face = ab_glyph::FontRef::try_from_slice(font::DEJAVU_SANS).unwrap();
+    for c in "θπλεφγμ*−×⊥∥≠≈ₛ⁰¹²³⁴⁵⁶⁷⁸⁹⁻ (a)t/D".chars() {
+        assert_ne!(face.glyph_id(c).0, 0, "glyph for {c:?}");
+    }
+    // The registered family measures text; a family installed on this machine as a
+    // system font ("DejaVu Sans" is, on the development machines) is not found: the
+    // text path never looks at system fonts.
+    let ours = (font::FAMILY, 15.0).into_font().box_size("θ/π");
+    assert!(ours.is_ok_and(|(w, _)| w > 10));
+    assert!(("DejaVu Sans", 15.0).into_font().box_size("θ/π").is_err());
+    // Hence the same bytes on every machine.
+    let dir = scratch("font");
+    let fig = two_panels();
+    render(&fig, &dir.join("1.png"), &dir.join("1.svg")).unwrap();
+    render(&fig, &dir.join("2.png"), &dir.join("2.svg")).unwrap();
+    assert_eq!(
+        std::fs::read(dir.join("1.png")).unwrap(),
+        std::fs::read(dir.join("2.png")).unwrap()
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn schematics_render_in_the_paper_colours() {
+    let dir = scratch("schematic");
+    super::fig01_models(&dir.join("fig01.png"), &dir.join("fig01.svg")).unwrap();
+    super::fig08_shear_frame(&dir.join("fig08.png"), &dir.join("fig08.svg")).unwrap();
+    let f1 = Image::read(&dir.join("fig01.png"));
+    for c in [
+        colors::VESICLE,
+        colors::CAPSULE,
+        colors::VESICLE_CAPSULE,
+        colors::CAPSULE_CAPSULE,
+    ] {
+        assert!(
+            f1.count_all(c) > 50,
+            "figure 1 shows the model colour {c:?}"
+        );
+    }
+    let f8 = Image::read(&dir.join("fig08.png"));
+    assert!(
+        f8.count_all(Rgb(0, 0, 0)) > 200,
+        "figure 8 has black strokes"
+    );
+    for name in ["fig01.svg", "fig08.svg"] {
+        check_svg(&std::fs::read_to_string(dir.join(name)).unwrap());
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+/// Writes sample figures to /tmp/rbcflow-plot-samples for looking at them:
+/// `cargo test --release --lib plot::tests::samples -- --ignored`.
+#[test]
+#[ignore]
+fn samples() {
+    let dir = Path::new("/tmp/rbcflow-plot-samples");
+    render(
+        &two_panels(),
+        &dir.join("two_panels.png"),
+        &dir.join("two_panels.svg"),
+    )
+    .unwrap();
+    let section: Vec<(f64, f64)> = (0..=128)
+        .map(|i| i as f64 * std::f64::consts::TAU / 128.0)
+        .map(|t| (1.3 * t.cos(), 0.45 * t.sin() * (0.3 + t.cos().powi(2))))
+        .collect();
+    let shape = Panel::new(Axis::linear("x*"), Axis::linear("y*"))
+        .letter("(c)")
+        .series(Series::line(colors::CAPSULE_CAPSULE, section).label("t* = 0"))
+        .legend(true)
+        .equal_aspect(true);
+    let gap: Vec<(f64, f64)> = (0..=40)
+        .map(|i| i as f64 * 0.25)
+        .map(|t| {
+            (
+                t,
+                if (4.0..5.0).contains(&t) {
+                    f64::NAN
+                } else {
+                    1.0 - (-t / 3.0).exp()
+                },
+            )
+        })
+        .collect();
+    let gaps = Panel::new(Axis::linear("t*").range(0.0, 10.0), Axis::linear("D"))
+        .letter("(d)")
+        .series(Series::line(colors::VESICLE_CAPSULE, gap).label("with a NaN gap"))
+        .ref_line(RefLine::horizontal(0.8, colors::GREY).label("D = 0.8"))
+        .legend(true);
+    let fig = two_panels().panel(shape).panel(gaps);
+    let fig = Figure { rows: 2, ..fig };
+    render(
+        &fig,
+        &dir.join("four_panels.png"),
+        &dir.join("four_panels.svg"),
+    )
+    .unwrap();
+    super::fig01_models(&dir.join("fig01.png"), &dir.join("fig01.svg")).unwrap();
+    super::fig08_shear_frame(&dir.join("fig08.png"), &dir.join("fig08.svg")).unwrap();
+}
