@@ -40,6 +40,18 @@ enum Command {
     /// Run validation cases against published or analytic results and print them side by
     /// side (README "Validation"); writes validation.json and validation.csv into --out.
     Validation(ValidationArgs),
+    /// The pipeline: run the studies of pipeline.toml (missing cases), render the figures,
+    /// evaluate the paper's conclusions, write figures/<profile>/REPORT.md. Exit 1 when a
+    /// check expected to hold does not.
+    Run(crate::pipeline_cli::RunArgs),
+    /// List the studies and cases of a profile: parameters, cached or missing, estimated cost.
+    List(crate::pipeline_cli::Common),
+    /// Re-render the figures from the cache only (never runs a case).
+    Figures(crate::pipeline_cli::RunArgs),
+    /// Evaluate the checks from the cache only; writes checks.json.
+    Check(crate::pipeline_cli::RunArgs),
+    /// Compute one case (study/case) into the cache (what a cluster job calls).
+    Case(crate::pipeline_cli::CaseArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -188,6 +200,11 @@ const MAX_TOTAL_LEVEL: usize = 8;
 
 pub fn run(cli: Cli) -> CliResult {
     match cli.command {
+        Command::Run(a) => crate::pipeline_cli::run(a),
+        Command::List(a) => crate::pipeline_cli::list(a),
+        Command::Figures(a) => crate::pipeline_cli::figures(a),
+        Command::Check(a) => crate::pipeline_cli::check(a),
+        Command::Case(a) => crate::pipeline_cli::case(a),
         Command::Shape(args) => shape(args),
         Command::Bench(BenchCommand::Stokes { levels, lambdas }) => bench_stokes(&levels, &lambdas),
         Command::Bench(BenchCommand::Membrane { levels }) => {
@@ -418,6 +435,10 @@ fn shape(args: ShapeArgs) -> CliResult {
             point_scalars: vec![("mean_curvature", &s.mean_curvature)],
             field_scalars: vec![("area", m.area), ("volume", m.volume)],
         };
+        if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent)
+                .map_err(|e| format!("cannot create {}: {e}", parent.display()))?;
+        }
         let file =
             File::create(path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
         write_vtu(&surface, BufWriter::new(file))?;

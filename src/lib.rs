@@ -19,6 +19,7 @@ pub mod membrane;
 pub mod mesh;
 pub mod model;
 pub mod observe;
+pub mod pipeline;
 pub mod plot;
 pub mod quadrature;
 pub mod sample;

@@ -8,6 +8,7 @@
 //! only parts that do I/O.
 
 pub mod cache;
+pub mod overrides;
 mod run;
 
 pub use run::{

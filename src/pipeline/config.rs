@@ -1,0 +1,547 @@
+//! `pipeline.toml`: the paper's constants, the fidelity profiles and the studies, as data.
+//!
+//! Everything is parsed by serde with `deny_unknown_fields` and then checked as a whole
+//! ([`Pipeline::load`]): study and profile names, the cases a profile selects, the
+//! override paths (by resolving every case of every profile), the check expressions (their
+//! references must name a case of the study and a known quantity) and the figures. Any
+//! problem is a [`ConfigError`] naming the file, the key and what is allowed; the command
+//! line exits with 2 on it.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::expr::Expr;
+use super::measure::QUANTITIES;
+use super::units::{Constants, Point};
+
+/// A `pipeline.toml` that cannot be used.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {key}: {message}")]
+pub struct ConfigError {
+    pub file: String,
+    pub key: String,
+    pub message: String,
+}
+
+/// `[pipeline]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineSection {
+    /// The studies, in the order `rbcflow run` runs them.
+    pub studies: Vec<String>,
+    /// The profile of `rbcflow run` without `--profile`.
+    pub default_profile: String,
+}
+
+/// `[profiles.NAME]`: a fidelity level, as overrides of every study's scenes.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    pub description: String,
+    /// The studies run at this profile (default: all of `[pipeline] studies`).
+    pub studies: Option<Vec<String>>,
+    /// Overrides of every scene (`"shape.level" = 2`).
+    #[serde(default)]
+    pub set: toml::Table,
+    /// Per-study overrides and case selections.
+    #[serde(default)]
+    pub study: BTreeMap<String, ProfileStudy>,
+}
+
+/// `[profiles.NAME.study.STUDY]`.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileStudy {
+    /// Overrides of this study's scenes, after the profile's.
+    #[serde(default)]
+    pub set: toml::Table,
+    /// The cases run at this profile (default: all).
+    pub cases: Option<Vec<String>>,
+}
+
+/// `[studies.NAME]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    pub title: String,
+    /// Section of the paper.
+    pub section: String,
+    /// The flow point, as the paper gives it.
+    pub point: Point,
+    /// The scene template (the `rbcflow scene` format; flow rate, viscosity ratio and
+    /// friction come from the point).
+    pub scene: toml::Table,
+    pub cases: Vec<CaseSpec>,
+    #[serde(default)]
+    pub figures: Vec<FigureSpec>,
+    #[serde(default)]
+    pub checks: Vec<CheckSpec>,
+}
+
+/// `[[studies.NAME.cases]]`: one run, or a family of runs with `vary`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseSpec {
+    /// An identifier (letters, digits, `_`): checks refer to `name.quantity`.
+    pub name: String,
+    /// Legend label (default: the name).
+    pub label: Option<String>,
+    /// Overrides of the template: scene paths, or `point.*` keys of the study point.
+    #[serde(default)]
+    pub set: toml::Table,
+    /// Scene paths removed from the template.
+    #[serde(default)]
+    pub unset: Vec<String>,
+    /// One case per value of a key, named `NAME_SUFFIX`.
+    pub vary: Option<Vary>,
+}
+
+/// `vary = { key = "model.friction", values = [1, 10], names = ["cf1", "cf10"] }`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Vary {
+    pub key: String,
+    pub values: Vec<toml::Value>,
+    /// Suffixes of the case names, one per value.
+    pub names: Vec<String>,
+}
+
+/// Whether the paper's statement is expected to come out of our solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Expectation {
+    Holds,
+    Differs,
+}
+
+impl Expectation {
+    /// `"holds"` or `"differs"`, as written in `pipeline.toml`.
+    pub fn word(self) -> &'static str {
+        match self {
+            Expectation::Holds => "holds",
+            Expectation::Differs => "differs",
+        }
+    }
+}
+
+/// `[[studies.NAME.checks]]`: one conclusion of the paper.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckSpec {
+    pub id: String,
+    /// The paper's statement, quoted or closely paraphrased.
+    pub statement: String,
+    /// Its line in `paper.tex`.
+    pub line: u32,
+    /// A boolean expression over `case.quantity` ([`Expr`]).
+    pub expr: String,
+    /// Bound to `tol` in the expression.
+    pub tolerance: Option<f64>,
+    pub expectation: Expectation,
+    /// Required for `differs`: the measured numbers and why.
+    pub reason: Option<String>,
+    /// The profiles at which the check is meaningful (measured, not assumed).
+    pub profiles: Vec<String>,
+}
+
+/// `[[studies.NAME.figures]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FigureSpec {
+    /// File stem in the figures folder: `fig09`, `friction-regime`.
+    pub id: String,
+    pub title: String,
+    /// What the figure shows and how (caption; into the report).
+    pub caption: String,
+    /// Panels per row (default: all in one row).
+    pub cols: Option<usize>,
+    pub panels: Vec<PanelSpec>,
+}
+
+/// What a panel plots.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PanelKind {
+    /// A column of `timeseries.csv` against another (default `t`), one series per case.
+    Timeseries,
+    /// A measured quantity against another, one point per case, one series per group.
+    Sweep,
+}
+
+/// `[[studies.NAME.figures.panels]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PanelSpec {
+    pub letter: Option<String>,
+    pub title: Option<String>,
+    pub kind: PanelKind,
+    /// Timeseries: a column (default `t`); sweep: a quantity.
+    pub x: Option<String>,
+    pub y: String,
+    pub x_label: String,
+    pub y_label: String,
+    #[serde(default)]
+    pub x_log: bool,
+    #[serde(default)]
+    pub y_log: bool,
+    pub series: Vec<SeriesSpec>,
+    /// Timeseries of `theta_over_pi`: also draw Jeffery's orbit with `r` fitted to each
+    /// tumbling case's frequency (lines; the cases as points).
+    #[serde(default)]
+    pub jeffery: bool,
+    #[serde(default)]
+    pub ref_lines: Vec<RefLineSpec>,
+}
+
+/// `series = [{ cases = "capsule" }, { cases = "vesicle_capsule_cf*", label = "VC" }]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SeriesSpec {
+    /// A case name, or a prefix followed by `*` (sweep panels: the points of a series).
+    pub cases: String,
+    pub label: Option<String>,
+    /// "line" (default), "dashed", "points", "line-points".
+    pub mark: Option<String>,
+}
+
+/// A vertical reference line: at `x`, or at the study point's derived `friction`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RefLineSpec {
+    pub x: Option<f64>,
+    /// "friction": the point's Table 1 `C_f*`.
+    pub point: Option<String>,
+    pub label: String,
+}
+
+/// `[cost]`: what `rbcflow list` estimates a missing case from.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CostModel {
+    /// Where the figures come from (command, machine state).
+    pub source: String,
+    /// Seconds per implicit step by level (`"1"`, `"2"`, `"3"`) and model kind.
+    pub seconds_per_step: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Typical strain `|rate| h` of one accepted step (the step is accuracy-bound, so the
+    /// number of steps is about `|rate| end / strain_per_step`, capped below by
+    /// `end / max_step`).
+    pub strain_per_step: f64,
+}
+
+/// A parsed `pipeline.toml`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineFile {
+    pub pipeline: PipelineSection,
+    pub constants: Constants,
+    pub cost: CostModel,
+    pub profiles: BTreeMap<String, Profile>,
+    pub studies: BTreeMap<String, Study>,
+}
+
+/// A checked `pipeline.toml` and where it came from.
+#[derive(Clone, Debug)]
+pub struct Pipeline {
+    pub path: PathBuf,
+    pub file: PipelineFile,
+}
+
+/// Whether `s` is an identifier usable in check expressions.
+fn is_identifier(s: &str) -> bool {
+    let mut c = s.chars();
+    c.next().is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+}
+
+impl Pipeline {
+    /// Reads and checks `path`.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+            file: path.display().to_string(),
+            key: "(file)".into(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::parse(path, &text)
+    }
+
+    /// Parses and checks `text` (read from `path`).
+    pub fn parse(path: &Path, text: &str) -> Result<Self, ConfigError> {
+        let file: PipelineFile = toml::from_str(text).map_err(|e: toml::de::Error| ConfigError {
+            file: path.display().to_string(),
+            key: "(syntax)".into(),
+            message: e.to_string().trim().replace('\n', " | "),
+        })?;
+        let p = Pipeline {
+            path: path.to_path_buf(),
+            file,
+        };
+        p.check()?;
+        Ok(p)
+    }
+
+    pub(crate) fn err(&self, key: impl Into<String>, message: impl Into<String>) -> ConfigError {
+        ConfigError {
+            file: self.path.display().to_string(),
+            key: key.into(),
+            message: message.into(),
+        }
+    }
+
+    /// The study named `name`, or an error listing the allowed names.
+    pub fn study(&self, name: &str) -> Result<&Study, ConfigError> {
+        self.file.studies.get(name).ok_or_else(|| {
+            self.err(
+                "study",
+                format!(
+                    "unknown study {name:?} (allowed: {})",
+                    self.file.pipeline.studies.join(", ")
+                ),
+            )
+        })
+    }
+
+    /// The profile named `name`, or an error listing the allowed names.
+    pub fn profile(&self, name: &str) -> Result<&Profile, ConfigError> {
+        self.file.profiles.get(name).ok_or_else(|| {
+            self.err(
+                "profile",
+                format!(
+                    "unknown profile {name:?} (allowed: {})",
+                    self.file.profiles.keys().cloned().collect::<Vec<_>>().join(", ")
+                ),
+            )
+        })
+    }
+
+    /// The studies run at `profile`, in pipeline order, restricted to `only` when not
+    /// empty (each must exist).
+    pub fn studies_for(&self, profile: &str, only: &[String]) -> Result<Vec<String>, ConfigError> {
+        let prof = self.profile(profile)?;
+        for s in only {
+            self.study(s)?;
+        }
+        let at_profile = prof
+            .studies
+            .clone()
+            .unwrap_or_else(|| self.file.pipeline.studies.clone());
+        let mut out = Vec::new();
+        for s in &self.file.pipeline.studies {
+            if !only.is_empty() && !only.contains(s) {
+                continue;
+            }
+            if only.is_empty() && !at_profile.contains(s) {
+                continue;
+            }
+            out.push(s.clone());
+        }
+        Ok(out)
+    }
+
+    fn check(&self) -> Result<(), ConfigError> {
+        let f = &self.file;
+        if let Err((k, v)) = f.constants.validate() {
+            return Err(self.err(k, format!("{v} (allowed: finite, > 0)")));
+        }
+        if !(f.cost.strain_per_step.is_finite() && f.cost.strain_per_step > 0.0) {
+            return Err(self.err("cost.strain_per_step", format!("{} (allowed: > 0)", f.cost.strain_per_step)));
+        }
+        for (lvl, m) in &f.cost.seconds_per_step {
+            for (k, v) in m {
+                if !(v.is_finite() && *v > 0.0) {
+                    return Err(self.err(format!("cost.seconds_per_step.{lvl}.{k}"), format!("{v} (allowed: > 0)")));
+                }
+            }
+        }
+        let known: Vec<&String> = f.studies.keys().collect();
+        for s in &f.pipeline.studies {
+            if !f.studies.contains_key(s) {
+                return Err(self.err(
+                    "pipeline.studies",
+                    format!("names {s:?}, which has no [studies.{s}] (defined: {known:?})"),
+                ));
+            }
+        }
+        for s in f.studies.keys() {
+            if !f.pipeline.studies.contains(s) {
+                return Err(self.err(
+                    format!("studies.{s}"),
+                    "is defined but not listed in [pipeline] studies".to_string(),
+                ));
+            }
+        }
+        self.profile(&f.pipeline.default_profile)
+            .map_err(|e| self.err("pipeline.default_profile", e.message))?;
+        for (name, study) in &f.studies {
+            self.check_study(name, study)?;
+        }
+        for (pname, prof) in &f.profiles {
+            for s in prof.studies.iter().flatten().chain(prof.study.keys()) {
+                if !f.studies.contains_key(s) {
+                    return Err(self.err(
+                        format!("profiles.{pname}"),
+                        format!("names study {s:?}, which is not defined (defined: {known:?})"),
+                    ));
+                }
+            }
+            // Resolving every case checks every override path and value at this profile.
+            for s in self.studies_for(pname, &[])? {
+                let cases = super::case::resolve_study(self, pname, &s)?;
+                let names: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
+                for check in &f.studies[&s].checks {
+                    if !check.profiles.contains(pname) {
+                        continue;
+                    }
+                    for r in Expr::parse(&check.expr).expect("checked").refs() {
+                        if let Some((case, _)) = r.split_once('.') {
+                            if !names.contains(&case) {
+                                return Err(self.err(
+                                    format!("studies.{s}.checks.{}", check.id),
+                                    format!("is meaningful at profile {pname:?} but refers to case {case:?}, which that profile does not run (its cases: {names:?})"),
+                                ));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn check_study(&self, name: &str, study: &Study) -> Result<(), ConfigError> {
+        let key = |k: &str| format!("studies.{name}.{k}");
+        if study.cases.is_empty() {
+            return Err(self.err(key("cases"), "a study needs at least one case"));
+        }
+        let names = super::case::case_names(study);
+        for (i, n) in names.iter().enumerate() {
+            if !is_identifier(n) {
+                return Err(self.err(
+                    key("cases"),
+                    format!("case name {n:?} is not an identifier (letters, digits, _; not starting with a digit)"),
+                ));
+            }
+            if names[..i].contains(n) {
+                return Err(self.err(key("cases"), format!("case name {n:?} appears twice")));
+            }
+        }
+        for c in &study.cases {
+            if let Some(v) = &c.vary {
+                if v.values.len() != v.names.len() || v.values.is_empty() {
+                    return Err(self.err(
+                        key(&format!("cases.{}.vary", c.name)),
+                        format!("{} values and {} names (one name per value, at least one)", v.values.len(), v.names.len()),
+                    ));
+                }
+            }
+        }
+        for (pname, prof) in &self.file.profiles {
+            if let Some(ps) = prof.study.get(name) {
+                for c in ps.cases.iter().flatten() {
+                    if !names.contains(c) {
+                        return Err(self.err(
+                            format!("profiles.{pname}.study.{name}.cases"),
+                            format!("names case {c:?}, which study {name:?} does not have (its cases: {names:?})"),
+                        ));
+                    }
+                }
+            }
+        }
+        let mut ids: Vec<&str> = Vec::new();
+        for c in &study.checks {
+            let k = key(&format!("checks.{}", c.id));
+            if ids.contains(&c.id.as_str()) {
+                return Err(self.err(k, "check id appears twice"));
+            }
+            ids.push(&c.id);
+            let e = Expr::parse(&c.expr).map_err(|m| self.err(format!("{k}.expr"), m))?;
+            for r in e.refs() {
+                if r == "tol" {
+                    if c.tolerance.is_none() {
+                        return Err(self.err(format!("{k}.expr"), "uses tol but the check has no tolerance"));
+                    }
+                    continue;
+                }
+                let (case, q) = r.split_once('.').expect("a reference has one dot");
+                if !names.iter().any(|n| n == case) {
+                    return Err(self.err(
+                        format!("{k}.expr"),
+                        format!("refers to case {case:?}, which the study does not have (its cases: {names:?})"),
+                    ));
+                }
+                if !QUANTITIES.iter().any(|(n, _)| *n == q) {
+                    return Err(self.err(
+                        format!("{k}.expr"),
+                        format!(
+                            "refers to quantity {q:?}, which is not measured (allowed: {})",
+                            QUANTITIES.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                        ),
+                    ));
+                }
+            }
+            if let Some(t) = c.tolerance {
+                if !(t.is_finite() && t >= 0.0) {
+                    return Err(self.err(format!("{k}.tolerance"), format!("{t} (allowed: finite, >= 0)")));
+                }
+            }
+            if c.expectation == Expectation::Differs && c.reason.as_deref().unwrap_or("").trim().is_empty() {
+                return Err(self.err(format!("{k}.reason"), "an expectation \"differs\" needs its reason: the measured numbers and why"));
+            }
+            for p in &c.profiles {
+                if !self.file.profiles.contains_key(p) {
+                    return Err(self.err(format!("{k}.profiles"), format!("unknown profile {p:?}")));
+                }
+            }
+        }
+        for fig in &study.figures {
+            let k = key(&format!("figures.{}", fig.id));
+            if fig.panels.is_empty() {
+                return Err(self.err(k, "a figure needs at least one panel"));
+            }
+            for (i, p) in fig.panels.iter().enumerate() {
+                let pk = format!("{k}.panels[{i}]");
+                if p.series.is_empty() {
+                    return Err(self.err(pk, "a panel needs at least one series"));
+                }
+                for s in &p.series {
+                    let matched = super::case::match_cases(&names, &s.cases);
+                    if matched.is_empty() {
+                        return Err(self.err(format!("{pk}.series"), format!("{:?} matches no case (cases: {names:?})", s.cases)));
+                    }
+                    if let Some(m) = &s.mark {
+                        if crate::pipeline::figures::parse_mark(m).is_none() {
+                            return Err(self.err(format!("{pk}.series.mark"), format!("{m:?} (allowed: line, dashed, points, line-points)")));
+                        }
+                    }
+                }
+                if p.kind == PanelKind::Sweep {
+                    for q in [p.x.as_deref().unwrap_or(""), p.y.as_str()] {
+                        if !QUANTITIES.iter().any(|(n, _)| *n == q) {
+                            return Err(self.err(format!("{pk}"), format!("sweep axis {q:?} is not a measured quantity")));
+                        }
+                    }
+                }
+                for r in &p.ref_lines {
+                    match (r.x, r.point.as_deref()) {
+                        (Some(x), None) if x.is_finite() => {}
+                        (None, Some("friction")) => {}
+                        _ => return Err(self.err(format!("{pk}.ref_lines"), "give x (a finite number) or point = \"friction\"")),
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_identifier;
+
+    #[test]
+    fn identifiers() {
+        assert!(is_identifier("vesicle_capsule") && is_identifier("cc_cf1e3"));
+        assert!(!is_identifier("vesicle-capsule") && !is_identifier("1x") && !is_identifier(""));
+    }
+}

@@ -1,0 +1,206 @@
+//! A study's figures from its cached cases: `figNN.png` and `figNN.svg` (or a descriptive
+//! name) in the figures folder, built from the `[[studies.S.figures]]` specifications.
+//!
+//! Colours are the paper's, by model kind ([`crate::plot::colors`]). A figure any of whose
+//! cases is not in the cache is not drawn: it is reported with the missing cases, never
+//! rendered blank or partial.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::case::{match_cases, CaseDef};
+use super::config::{FigureSpec, PanelKind, PanelSpec};
+use super::expr::Value;
+use super::measure::{jeffery_theta_over_pi, CaseData};
+use crate::model::ModelKind;
+use crate::plot::{colors, Axis, Figure, Mark, Panel, RefLine, Rgb, Series};
+
+/// What became of one figure.
+#[derive(Clone, Debug, Serialize)]
+pub struct FigureOutcome {
+    pub id: String,
+    pub title: String,
+    pub caption: String,
+    /// The PNG and SVG written (empty when not drawn).
+    pub files: Vec<PathBuf>,
+    /// Cases the figure needs that are not in the cache.
+    pub missing: Vec<String>,
+    /// Why it could not be drawn otherwise.
+    pub error: Option<String>,
+}
+
+/// The paper's colour of a model kind.
+pub fn model_color(kind: ModelKind) -> Rgb {
+    match kind {
+        ModelKind::Vesicle => colors::VESICLE,
+        ModelKind::Capsule => colors::CAPSULE,
+        ModelKind::VesicleCapsule => colors::VESICLE_CAPSULE,
+        ModelKind::CapsuleCapsule => colors::CAPSULE_CAPSULE,
+    }
+}
+
+/// `"line"`, `"dashed"`, `"points"`, `"line-points"`.
+pub fn parse_mark(s: &str) -> Option<Mark> {
+    match s {
+        "line" => Some(Mark::Line),
+        "dashed" => Some(Mark::Dashed),
+        "points" => Some(Mark::Points),
+        "line-points" => Some(Mark::LinePoints),
+        _ => None,
+    }
+}
+
+/// Everything a study's figures are drawn from.
+pub struct StudyData<'a> {
+    pub cases: &'a [CaseDef],
+    /// By case name; `None` when the case is not in the cache.
+    pub data: &'a BTreeMap<String, Option<CaseData>>,
+    pub quantities: &'a BTreeMap<String, Option<BTreeMap<&'static str, Value>>>,
+    /// The study point's Table 1 `C_f*` (reference lines `point = "friction"`).
+    pub table1_friction: f64,
+    /// A line for every figure's note: the profile and its resolution.
+    pub note: String,
+}
+
+/// Renders every figure of a study into `dir`.
+pub fn render_study(figures: &[FigureSpec], all_names: &[String], d: &StudyData, dir: &Path) -> Vec<FigureOutcome> {
+    figures.iter().map(|f| render_one(f, all_names, d, dir)).collect()
+}
+
+fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path) -> FigureOutcome {
+    let mut out = FigureOutcome {
+        id: spec.id.clone(),
+        title: spec.title.clone(),
+        caption: spec.caption.clone(),
+        files: Vec::new(),
+        missing: Vec::new(),
+        error: None,
+    };
+    for p in &spec.panels {
+        for s in &p.series {
+            for name in match_cases(all_names, &s.cases) {
+                let present = d.data.get(&name).is_some_and(|x| x.is_some());
+                if !present && !out.missing.contains(&name) {
+                    out.missing.push(name);
+                }
+            }
+        }
+    }
+    if !out.missing.is_empty() {
+        return out;
+    }
+    let cols = spec.cols.unwrap_or(spec.panels.len()).max(1);
+    let rows = spec.panels.len().div_ceil(cols);
+    let mut fig = Figure::new(rows, cols)
+        .title(spec.title.clone())
+        .caption_note(format!("{} {}", spec.caption, d.note));
+    for p in &spec.panels {
+        match build_panel(p, all_names, d) {
+            Ok(panel) => fig = fig.panel(panel),
+            Err(e) => {
+                out.error = Some(e);
+                return out;
+            }
+        }
+    }
+    let png = dir.join(format!("{}.png", spec.id));
+    let svg = dir.join(format!("{}.svg", spec.id));
+    match crate::plot::render(&fig, &png, &svg) {
+        Ok(()) => out.files = vec![png, svg],
+        Err(e) => out.error = Some(e.to_string()),
+    }
+    out
+}
+
+fn case_by_name<'a>(d: &'a StudyData, name: &str) -> &'a CaseDef {
+    d.cases.iter().find(|c| c.name == name).expect("a present case is a case of the study")
+}
+
+fn num(q: Option<&Value>) -> f64 {
+    match q {
+        Some(Value::Num(v)) => *v,
+        _ => f64::NAN,
+    }
+}
+
+fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Panel, String> {
+    let axis = |label: &str, log: bool| if log { Axis::log(label) } else { Axis::linear(label) };
+    let mut panel = Panel::new(axis(&p.x_label, p.x_log), axis(&p.y_label, p.y_log)).legend(true);
+    if let Some(l) = &p.letter {
+        panel = panel.letter(l.clone());
+    }
+    if let Some(t) = &p.title {
+        panel = panel.title(t.clone());
+    }
+    for s in &p.series {
+        let names = match_cases(all_names, &s.cases);
+        let default_mark = match (p.kind, p.jeffery) {
+            (PanelKind::Timeseries, true) => Mark::Points,
+            (PanelKind::Timeseries, false) => Mark::Line,
+            (PanelKind::Sweep, _) => Mark::LinePoints,
+        };
+        let mark = s.mark.as_deref().and_then(parse_mark).unwrap_or(default_mark);
+        match p.kind {
+            PanelKind::Timeseries => {
+                for name in names {
+                    let case = case_by_name(d, &name);
+                    let data = d.data[&name].as_ref().expect("present");
+                    let xc = p.x.as_deref().unwrap_or("t");
+                    let xs = data.series.column(xc).ok_or_else(|| format!("no column {xc:?} in timeseries.csv"))?;
+                    let ys = data.series.column(&p.y).ok_or_else(|| format!("no column {:?} in timeseries.csv", p.y))?;
+                    let color = model_color(case.resolved.model.kind);
+                    let label = s.label.clone().unwrap_or_else(|| case.label.clone());
+                    panel = panel.series(Series::new(mark, color, xs.iter().copied().zip(ys.iter().copied())).label(label));
+                    if p.jeffery {
+                        if let Some(line) = jeffery_series(case, d, &xs, &ys, color) {
+                            panel = panel.series(line);
+                        }
+                    }
+                }
+            }
+            PanelKind::Sweep => {
+                let xq = p.x.as_deref().expect("checked: a sweep has x");
+                let mut pts: Vec<(f64, f64)> = names
+                    .iter()
+                    .filter_map(|n| d.quantities.get(n).and_then(|q| q.as_ref()))
+                    .map(|q| (num(q.get(xq)), num(q.get(p.y.as_str()))))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let first = case_by_name(d, &names[0]);
+                let color = model_color(first.resolved.model.kind);
+                let label = s.label.clone().unwrap_or_else(|| s.cases.trim_end_matches('*').trim_end_matches('_').to_string());
+                panel = panel.series(Series::new(mark, color, pts).label(label));
+            }
+        }
+    }
+    for r in &p.ref_lines {
+        let at = r.x.unwrap_or(d.table1_friction);
+        panel = panel.ref_line(RefLine::vertical(at, colors::GREY).label(r.label.clone()));
+    }
+    Ok(panel)
+}
+
+/// Jeffery's orbit with `r` fitted to the case's tumbling frequency, in phase with the
+/// case at its first passage of `theta/pi` through 1/2 (Jeffery's orbit passes there at
+/// `rate t = (pi/2)(r + 1/r)`); `None` unless the case tumbles.
+fn jeffery_series(case: &CaseDef, d: &StudyData, t: &[f64], theta: &[f64], color: Rgb) -> Option<Series> {
+    let q = d.quantities.get(&case.name)?.as_ref()?;
+    let r = num(q.get("jeffery_r"));
+    if !r.is_finite() {
+        return None;
+    }
+    let rate = case.resolved_rate();
+    let k = theta.windows(2).position(|w| (w[0] - 0.5) * (w[1] - 0.5) <= 0.0 && w[0] != w[1])?;
+    let s = (0.5 - theta[k]) / (theta[k + 1] - theta[k]);
+    let t_pass = t[k] + s * (t[k + 1] - t[k]);
+    let half = 0.5 * std::f64::consts::PI * (r + 1.0 / r);
+    let (t0, t1) = (t[0], *t.last()?);
+    let n = 600;
+    let pts = (0..=n).map(|i| {
+        let ti = t0 + (t1 - t0) * i as f64 / n as f64;
+        (ti, jeffery_theta_over_pi(r, rate * (ti - t_pass) + half))
+    });
+    Some(Series::new(Mark::Line, color, pts).label(format!("Jeffery r = {r:.2}")))
+}

@@ -1,0 +1,238 @@
+//! The measured quantities of a finished case, read from its outputs (`summary.json`,
+//! `timeseries.csv`): what check expressions and sweep panels refer to as
+//! `case.quantity`.
+//!
+//! Windows: like [`crate::observe::classify`], the statistics of `theta` and `D` are over
+//! the second half of the samples (the first half is taken as transient).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::case::CaseDef;
+use super::expr::Value;
+
+/// Every quantity, with its meaning (and unit).
+pub const QUANTITIES: [(&str, &str); 25] = [
+    ("regime", "\"tumbling\" | \"tank-treading\" | \"undetermined\" (second half of the run, observe::classify) | \"failed\""),
+    ("tumbling", "1 if the regime is tumbling, 0 otherwise"),
+    ("frequency", "tumbling: full turns of theta per t*; tank-treading: swinging frequency (1/t*), 0 at a steady angle"),
+    ("jeffery_r", "tumbling: Jeffery's r > 1 with r + 1/r = Ca / (2 pi frequency) (r tan theta = tan(gamma t/(r + 1/r)))"),
+    ("theta_mean", "mean of theta/pi over the second half"),
+    ("theta_amplitude", "half the peak-to-peak range of theta/pi over the second half"),
+    ("theta_drift", "|d theta/dt| / rate over the last quarter (rad per unit strain)"),
+    ("theta_final", "theta/pi at the last sample"),
+    ("half_turns", "passages of theta/pi through half-integers over the whole run (half turns made)"),
+    ("d_mean", "mean Taylor D over the second half"),
+    ("d_amplitude", "half the peak-to-peak range of D over the second half"),
+    ("d_min", "smallest D over the second half"),
+    ("d_max", "largest D over the second half"),
+    ("d_final", "D at the last sample"),
+    ("max_sliding", "largest sliding speed |v_BL - v_SC| over the run (R/t*)"),
+    ("area_drift", "largest |A/A0 - 1| over the samples"),
+    ("volume_drift", "largest |V/V0 - 1| over the samples"),
+    ("t_end", "time reached (t*)"),
+    ("wall_s", "wall time of the run (s, all sessions)"),
+    ("steps", "accepted time steps"),
+    ("lambda", "viscosity ratio"),
+    ("ca", "dimensionless flow rate (Ca in shear)"),
+    ("cf_star", "friction C_f* = C_f R / eta_ext (double layers; NaN otherwise)"),
+    ("level", "subdivision level N"),
+    ("membrane_frequency", "rotation frequency of the bilayer markers about the centroid (turns per t*, mean of the three)"),
+];
+
+/// A time series table: column names (units stripped) and rows.
+#[derive(Clone, Debug, Default)]
+pub struct Table {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    /// Parses a CSV with a header `name [unit],...`.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut lines = text.lines();
+        let header = lines.next().ok_or("empty file")?;
+        let columns: Vec<String> = header
+            .split(',')
+            .map(|h| h.split(" [").next().unwrap_or(h).trim().to_string())
+            .collect();
+        let mut rows = Vec::new();
+        for (i, l) in lines.enumerate() {
+            if l.trim().is_empty() {
+                continue;
+            }
+            let row: Vec<f64> = l
+                .split(',')
+                .map(|v| v.trim().parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|e| format!("row {}: {e}", i + 2))?;
+            if row.len() != columns.len() {
+                return Err(format!("row {}: {} values for {} columns", i + 2, row.len(), columns.len()));
+            }
+            rows.push(row);
+        }
+        Ok(Self { columns, rows })
+    }
+
+    /// The column `name`, or `None`.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let k = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[k]).collect())
+    }
+}
+
+/// The outputs of a finished case.
+#[derive(Clone, Debug)]
+pub struct CaseData {
+    pub summary: serde_json::Value,
+    pub series: Table,
+}
+
+impl CaseData {
+    /// Reads `run/summary.json` and `run/timeseries.csv` of a cache entry.
+    pub fn load(run_dir: &Path) -> Result<Self, String> {
+        let s = std::fs::read_to_string(run_dir.join("summary.json")).map_err(|e| format!("summary.json: {e}"))?;
+        let summary = serde_json::from_str(&s).map_err(|e| format!("summary.json: {e}"))?;
+        let t = std::fs::read_to_string(run_dir.join("timeseries.csv")).map_err(|e| format!("timeseries.csv: {e}"))?;
+        let series = Table::parse(&t).map_err(|e| format!("timeseries.csv: {e}"))?;
+        Ok(Self { summary, series })
+    }
+
+    /// Every quantity of [`QUANTITIES`].
+    pub fn quantities(&self, case: &CaseDef) -> BTreeMap<&'static str, Value> {
+        let s = &self.summary;
+        let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+        let col = |n: &str| self.series.column(n).unwrap_or_default();
+        let (t, theta, d) = (col("t"), col("theta_over_pi"), col("D"));
+        let half = t.len() / 2;
+        let late_d = &d[half.min(d.len())..];
+        let (d_min, d_max) = late_d
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+        let failed = !s["error"].is_null();
+        let regime = if failed {
+            "failed".to_string()
+        } else {
+            s["regime"].as_str().unwrap_or("undetermined").to_string()
+        };
+        let frequency = num(&s["frequency"]);
+        let rate = case.resolved_rate();
+        let jeffery_r = if regime == "tumbling" { jeffery_r(rate, frequency) } else { f64::NAN };
+        let cls = &s["classification"];
+        let mf = &s["bilayer_marker_frequency"];
+        let membrane_frequency = mean(
+            &mf.as_array()
+                .map(|a| a.iter().map(num).collect::<Vec<_>>())
+                .unwrap_or_default(),
+        );
+        let finite_or_nan = |v: f64| if v.is_finite() { v } else { f64::NAN };
+        let mut q = BTreeMap::new();
+        q.insert("tumbling", Value::Num(if regime == "tumbling" { 1.0 } else { 0.0 }));
+        q.insert("regime", Value::Str(regime));
+        q.insert("frequency", Value::Num(frequency));
+        q.insert("jeffery_r", Value::Num(jeffery_r));
+        q.insert("theta_mean", Value::Num(num(&cls["mean_theta_over_pi"])));
+        q.insert("theta_amplitude", Value::Num(num(&cls["amplitude_over_pi"])));
+        q.insert("theta_drift", Value::Num(num(&cls["drift_per_strain"])));
+        q.insert("theta_final", Value::Num(theta.last().copied().unwrap_or(f64::NAN)));
+        q.insert("half_turns", Value::Num(half_turns(&theta) as f64));
+        q.insert("d_mean", Value::Num(mean(late_d)));
+        q.insert("d_amplitude", Value::Num(finite_or_nan(0.5 * (d_max - d_min))));
+        q.insert("d_min", Value::Num(finite_or_nan(d_min)));
+        q.insert("d_max", Value::Num(finite_or_nan(d_max)));
+        q.insert("d_final", Value::Num(d.last().copied().unwrap_or(f64::NAN)));
+        q.insert("max_sliding", Value::Num(col("max_sliding").into_iter().fold(f64::NAN, f64::max)));
+        q.insert("area_drift", Value::Num(num(&s["area_drift"])));
+        q.insert("volume_drift", Value::Num(num(&s["volume_drift"])));
+        q.insert("t_end", Value::Num(t.last().copied().unwrap_or(f64::NAN)));
+        q.insert("wall_s", Value::Num(num(&s["wall_s"])));
+        q.insert("steps", Value::Num(num(&s["steps"]["accepted"])));
+        q.insert("lambda", Value::Num(case.resolved.model.viscosity_ratio));
+        q.insert("ca", Value::Num(rate));
+        q.insert(
+            "cf_star",
+            Value::Num(if case.resolved.model.kind.is_double_layer() { case.resolved.model.friction } else { f64::NAN }),
+        );
+        q.insert("level", Value::Num(case.resolved.shape.level as f64));
+        q.insert("membrane_frequency", Value::Num(membrane_frequency));
+        debug_assert_eq!(q.len(), QUANTITIES.len());
+        q
+    }
+}
+
+impl CaseDef {
+    /// The scene's dimensionless flow rate.
+    pub fn resolved_rate(&self) -> f64 {
+        crate::observe::flow_rate(&self.resolved.flow)
+    }
+}
+
+/// Jeffery's `r > 1` of an oblate body tumbling with `frequency` full turns per `t*` in a
+/// shear of rate `rate`: `theta` advances by `pi` over `rate T/2 = pi (r + 1/r)`, so
+/// `r + 1/r = rate / (2 pi frequency)`; NaN when that is below 2 (faster than any
+/// spheroid) or not finite.
+pub fn jeffery_r(rate: f64, frequency: f64) -> f64 {
+    let s = rate.abs() / (2.0 * std::f64::consts::PI * frequency.abs());
+    if s.is_finite() && s >= 2.0 {
+        0.5 * (s + (s * s - 4.0).sqrt())
+    } else {
+        f64::NAN
+    }
+}
+
+/// Jeffery's orbit `r tan theta = tan(rate t / (r + 1/r))`, continued through every half
+/// turn: `theta/pi` at `rate t = phase`.
+pub fn jeffery_theta_over_pi(r: f64, phase: f64) -> f64 {
+    let a = phase / (r + 1.0 / r);
+    let k = (a / std::f64::consts::PI + 0.5).floor();
+    let base = (a - k * std::f64::consts::PI).tan().atan2(r);
+    // atan2(tan(a'), r) with a' in (-pi/2, pi/2] gives theta in (-pi/2, pi/2].
+    (base + k * std::f64::consts::PI) / std::f64::consts::PI
+}
+
+/// Passages of `theta/pi` through half-integers (each is half a turn).
+pub fn half_turns(theta_over_pi: &[f64]) -> usize {
+    theta_over_pi
+        .windows(2)
+        .map(|w| ((w[1] - 0.5).floor() - (w[0] - 0.5).floor()).abs() as usize)
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `jeffery_r` inverts Jeffery's period, and the orbit has it.
+    #[test]
+    fn jeffery_period_round_trip() {
+        for r in [1.5, 2.25, 4.15] {
+            let rate = 5e-3;
+            let f = rate / (2.0 * std::f64::consts::PI * (r + 1.0 / r));
+            assert!((jeffery_r(rate, f) - r).abs() < 1e-12);
+            // One full period of the orbit advances theta/pi by 2 (strain 2 pi (r + 1/r)).
+            let period = 2.0 * std::f64::consts::PI * (r + 1.0 / r);
+            let th0 = jeffery_theta_over_pi(r, 0.3);
+            assert!((jeffery_theta_over_pi(r, 0.3 + period) - th0 - 2.0).abs() < 1e-12);
+            // r tan theta = tan(phase/(r + 1/r)) at a generic phase.
+            let ph = 1.1;
+            let th = jeffery_theta_over_pi(r, ph) * std::f64::consts::PI;
+            assert!((r * th.tan() - (ph / (r + 1.0 / r)).tan()).abs() < 1e-12);
+        }
+        assert!(jeffery_r(1.0, 1.0).is_nan());
+    }
+
+    #[test]
+    fn half_turns_count_passages() {
+        assert_eq!(half_turns(&[0.0, 0.4, 0.6, 1.2, 1.6, 2.4]), 2);
+        assert_eq!(half_turns(&[0.0, -0.2, 0.1]), 0);
+        assert_eq!(half_turns(&[0.0, 1.7]), 2);
+    }
+
+    #[test]
+    fn table_parses_units_and_rejects_ragged_rows() {
+        let t = Table::parse("t [t*],D [1]\n0,0.1\n1,0.2\n").unwrap();
+        assert_eq!(t.column("D").unwrap(), vec![0.1, 0.2]);
+        assert!(Table::parse("t,D\n0\n").is_err());
+    }
+}

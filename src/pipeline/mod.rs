@@ -1,0 +1,529 @@
+//! The reproduction pipeline: `pipeline.toml`'s studies run in order, their cases
+//! computed into a content-addressed cache, their figures rendered and the paper's
+//! conclusions evaluated as checks, with a report (`REPORT.md`, `checks.json`).
+//!
+//! - [`config`]: the file, checked as a whole; [`units`]: the paper's physical inputs to
+//!   dimensionless parameters; [`case`]: a study's cases at a profile, with their keys;
+//! - [`cache`]: the case results on disk; [`measure`]: the quantities of a result;
+//! - [`expr`] and [`checks`]: the conclusions as expressions and their verdicts;
+//! - [`figures`]: the plots; [`report`]: `REPORT.md` and `checks.json`;
+//! - this module: the commands (`run`, `list`, `figures`, `check`, `case`) and the
+//!   parallel runner with its progress display.
+
+pub mod cache;
+pub mod case;
+pub mod checks;
+pub mod config;
+pub mod expr;
+pub mod figures;
+pub mod measure;
+pub mod report;
+pub mod units;
+
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use cache::{Cache, CacheError, Status};
+use case::CaseDef;
+use checks::CheckRow;
+use config::{ConfigError, Pipeline};
+use expr::Value;
+use figures::FigureOutcome;
+use measure::CaseData;
+
+/// Errors of a pipeline command: bad input (exit 2) or a failure to compute or write.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Cache(#[from] CacheError),
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+}
+
+/// Options shared by the commands.
+#[derive(Clone, Debug)]
+pub struct Options {
+    pub profile: String,
+    /// Only these studies (all of the profile's when empty).
+    pub studies: Vec<String>,
+    /// Cases run at once.
+    pub jobs: usize,
+    /// Recompute cached cases.
+    pub force: bool,
+    pub cache: Cache,
+    /// Where figures and the report go.
+    pub figures: PathBuf,
+}
+
+/// The outcome of `run` or `check`: every check row (and the figures drawn).
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub rows: Vec<CheckRow>,
+    pub figures: Vec<FigureOutcome>,
+}
+
+impl Outcome {
+    /// Whether a check expected to hold does not (exit code 1).
+    pub fn failed(&self) -> bool {
+        self.rows.iter().any(|r| r.fails())
+    }
+}
+
+/// A study at a profile, with what the cache holds for it.
+pub struct StudyState {
+    pub name: String,
+    pub cases: Vec<CaseDef>,
+    pub data: BTreeMap<String, Option<CaseData>>,
+    pub quantities: BTreeMap<String, Option<BTreeMap<&'static str, Value>>>,
+    pub manifests: BTreeMap<String, cache::Manifest>,
+}
+
+/// Every case of the selected studies at the profile.
+pub fn resolve(p: &Pipeline, o: &Options) -> Result<Vec<(String, Vec<CaseDef>)>, PipelineError> {
+    let mut out = Vec::new();
+    for s in p.studies_for(&o.profile, &o.studies)? {
+        out.push((s.clone(), case::resolve_study(p, &o.profile, &s)?));
+    }
+    Ok(out)
+}
+
+/// Estimated wall seconds of `case` from the cost model (`None`: no figure for its level
+/// and model).
+pub fn estimate_seconds(p: &Pipeline, case: &CaseDef) -> Option<f64> {
+    let cost = &p.file.cost;
+    let level = case.resolved.shape.level.to_string();
+    let kind = format!("{:?}", case.resolved.model.kind);
+    let per_step = *cost.seconds_per_step.get(&level)?.get(&model_name(&kind))?;
+    let end = case.resolved.end;
+    let steps = (end / case.resolved.steps.max_step).max(case.resolved_rate().abs() * end / cost.strain_per_step);
+    Some(per_step * steps)
+}
+
+fn model_name(debug: &str) -> String {
+    match debug {
+        "Vesicle" => "vesicle",
+        "Capsule" => "capsule",
+        "VesicleCapsule" => "vesicle-capsule",
+        _ => "capsule-capsule",
+    }
+    .into()
+}
+
+fn status_word(s: &Status) -> String {
+    match s {
+        Status::Complete(m) if m.status == "failed" => "cached (failed run)".into(),
+        Status::Complete(_) => "cached".into(),
+        Status::Partial { checkpoint: true } => "partial (resumes from its checkpoint)".into(),
+        Status::Partial { checkpoint: false } => "partial (restarts)".into(),
+        Status::Missing => "missing".into(),
+        Status::Corrupt(why) => format!("corrupt ({why})"),
+    }
+}
+
+/// `rbcflow list`: the studies, their cases with the resolved parameters, cached or
+/// missing, and the estimated cost of the missing ones.
+pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
+    let mut s = String::new();
+    let mut total = 0.0;
+    let mut unknown = 0;
+    s += &format!("profile {}: {}\n", o.profile, p.profile(&o.profile)?.description);
+    for (study, cases) in resolve(p, o)? {
+        s += &format!("\n{study}: {}\n", p.study(&study)?.title);
+        s += &format!(
+            "  {:<28} {:<16} {:>2} {:>7} {:>8} {:>9} {:>7}  {:<10} {}\n",
+            "case", "model", "N", "lambda", "Ca/rate", "C_f*", "span", "estimate", "status"
+        );
+        for c in &cases {
+            let st = o.cache.status(c);
+            let est = estimate_seconds(p, c);
+            let missing = !matches!(st, Status::Complete(_));
+            if missing {
+                match est {
+                    Some(e) => total += e,
+                    None => unknown += 1,
+                }
+            }
+            let m = &c.resolved.model;
+            s += &format!(
+                "  {:<28} {:<16} {:>2} {:>7.4} {:>8.4} {:>9} {:>7}  {:<10} {}\n",
+                c.name,
+                model_name(&format!("{:?}", m.kind)),
+                c.resolved.shape.level,
+                m.viscosity_ratio,
+                c.resolved_rate(),
+                if m.kind.is_double_layer() { format!("{:.3e}", m.friction) } else { "-".into() },
+                expr::format_number(c.resolved.end),
+                if missing { est.map(fmt_duration).unwrap_or("unknown".into()) } else { "-".into() },
+                status_word(&st)
+            );
+        }
+    }
+    s += &format!(
+        "\nestimated cost of the missing cases: {} on one job{} (from [cost] in {}: {})\n",
+        fmt_duration(total),
+        if unknown > 0 { format!(", plus {unknown} without a cost figure") } else { String::new() },
+        p.path.display(),
+        p.file.cost.source
+    );
+    Ok(s)
+}
+
+/// `1 h 05 min`, `12 min`, `40 s`.
+pub fn fmt_duration(s: f64) -> String {
+    if !s.is_finite() {
+        return "?".into();
+    }
+    if s >= 3600.0 {
+        format!("{} h {:02} min", (s / 3600.0) as u64, ((s % 3600.0) / 60.0) as u64)
+    } else if s >= 60.0 {
+        format!("{} min", (s / 60.0).round() as u64)
+    } else {
+        format!("{} s", s.round() as u64)
+    }
+}
+
+/// Loads the state of a study from the cache (a corrupt entry is reported and treated as
+/// missing).
+pub fn load_study(o: &Options, name: &str, cases: Vec<CaseDef>) -> StudyState {
+    let mut data = BTreeMap::new();
+    let mut quantities = BTreeMap::new();
+    let mut manifests = BTreeMap::new();
+    for c in &cases {
+        let (d, q) = match o.cache.status(c) {
+            Status::Complete(m) => match CaseData::load(&o.cache.run_dir(c)) {
+                Ok(d) => {
+                    let q = d.quantities(c);
+                    manifests.insert(c.name.clone(), m);
+                    (Some(d), Some(q))
+                }
+                Err(e) => {
+                    eprintln!("warning: {}: {e}", c.id());
+                    (None, None)
+                }
+            },
+            Status::Corrupt(why) => {
+                eprintln!("warning: {}: cache entry not used: {why}", c.id());
+                (None, None)
+            }
+            _ => (None, None),
+        };
+        data.insert(c.name.clone(), d);
+        quantities.insert(c.name.clone(), q);
+    }
+    StudyState {
+        name: name.into(),
+        cases,
+        data,
+        quantities,
+        manifests,
+    }
+}
+
+/// Shared progress of a run.
+struct Board {
+    total: usize,
+    done: usize,
+    running: BTreeMap<String, (f64, f64, String)>,
+    estimates: BTreeMap<String, f64>,
+    started: Instant,
+    terminal: bool,
+    jobs: usize,
+}
+
+impl Board {
+    fn eta(&self) -> f64 {
+        let queued: f64 = self.estimates.values().sum();
+        let running: f64 = self
+            .running
+            .iter()
+            .map(|(id, (t, end, _))| self.estimates.get(id).copied().unwrap_or(0.0) * (1.0 - t / end).max(0.0))
+            .sum();
+        (queued + running) / self.jobs as f64
+    }
+
+    fn show(&self, id: &str, line: &str) {
+        let head = format!(
+            "[{}/{} done, {} running, {} elapsed, ETA ~{}]",
+            self.done,
+            self.total,
+            self.running.len(),
+            fmt_duration(self.started.elapsed().as_secs_f64()),
+            fmt_duration(self.eta())
+        );
+        let mut err = std::io::stderr().lock();
+        if self.terminal {
+            let width = 160;
+            let mut text = format!("{head} {id}: {line}");
+            text.truncate(width);
+            let _ = write!(err, "\r\x1b[K{text}");
+        } else {
+            let _ = writeln!(err, "{head} {id}: {line}");
+        }
+        let _ = err.flush();
+    }
+}
+
+/// Computes every case of `cases` that the cache does not hold (all of them with
+/// `force`), `jobs` at a time, the cores shared between them.
+pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(), PipelineError> {
+    let mut todo: Vec<&CaseDef> = Vec::new();
+    for c in cases {
+        if todo.iter().any(|t| t.key == c.key) {
+            continue; // the same scene in two studies: computed once
+        }
+        match o.cache.status(c) {
+            Status::Complete(_) if !o.force => {}
+            Status::Corrupt(why) => {
+                eprintln!("warning: {}: cache entry not used ({why}); recomputing", c.id());
+                o.cache.remove(c)?;
+                todo.push(c);
+            }
+            Status::Complete(_) => {
+                o.cache.remove(c)?;
+                todo.push(c);
+            }
+            _ => todo.push(c),
+        }
+    }
+    if todo.is_empty() {
+        return Ok(());
+    }
+    let jobs = o.jobs.clamp(1, todo.len());
+    let threads = (std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) / jobs).max(1);
+    let board = Mutex::new(Board {
+        total: todo.len(),
+        done: 0,
+        running: BTreeMap::new(),
+        estimates: todo.iter().map(|c| (c.id(), estimate_seconds(p, c).unwrap_or(0.0))).collect(),
+        started: Instant::now(),
+        terminal: std::io::stderr().is_terminal(),
+        jobs,
+    });
+    eprintln!(
+        "computing {} case(s), {jobs} at a time with {threads} thread(s) each; estimated {}",
+        todo.len(),
+        fmt_duration(board.lock().unwrap().eta())
+    );
+    let next = Mutex::new(0usize);
+    let failure: Mutex<Option<PipelineError>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+                loop {
+                    let k = {
+                        let mut n = next.lock().unwrap();
+                        if *n >= todo.len() {
+                            return;
+                        }
+                        *n += 1;
+                        *n - 1
+                    };
+                    let c = todo[k];
+                    let id = c.id();
+                    {
+                        let mut b = board.lock().unwrap();
+                        let est = b.estimates.remove(&id).unwrap_or(0.0);
+                        b.running.insert(id.clone(), (0.0, c.resolved.end, String::new()));
+                        b.estimates.insert(id.clone(), est);
+                        b.show(&id, "starting");
+                    }
+                    let mut log = |pr: &crate::scene::Progress| {
+                        let mut b = board.lock().unwrap();
+                        b.running.insert(id.clone(), (pr.time, pr.end, pr.line.to_string()));
+                        b.show(&id, pr.line);
+                    };
+                    let result = pool.install(|| o.cache.compute(c, &mut log));
+                    let mut b = board.lock().unwrap();
+                    b.running.remove(&id);
+                    b.estimates.remove(&id);
+                    b.done += 1;
+                    match result {
+                        Ok(m) => {
+                            let what = match &m.error {
+                                None => format!("finished: {} steps, {}", m.steps, fmt_duration(m.wall_s)),
+                                Some(e) => format!("FAILED (cached as a result): {e}"),
+                            };
+                            b.show(&id, &what);
+                            if b.terminal {
+                                eprintln!();
+                            }
+                        }
+                        Err(e) => {
+                            b.show(&id, &format!("error: {e}"));
+                            if b.terminal {
+                                eprintln!();
+                            }
+                            // The other cases go on; the first error is returned at the end.
+                            failure.lock().unwrap().get_or_insert(e.into());
+                        }
+                    }
+                }
+            });
+        }
+    });
+    match failure.into_inner().unwrap() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// The Table 1 friction of a study's point (factor 1).
+fn table1_friction(p: &Pipeline, study: &str) -> f64 {
+    let mut point = p.file.studies[study].point;
+    point.friction_factor = None;
+    point.derive(&p.file.constants).map(|d| d.friction).unwrap_or(f64::NAN)
+}
+
+/// Evaluates and (when `draw`) renders a study from the cache.
+fn finish_study(p: &Pipeline, o: &Options, st: &StudyState, draw: bool) -> (Vec<CheckRow>, Vec<FigureOutcome>) {
+    let study = &p.file.studies[&st.name];
+    let rows: Vec<CheckRow> = study
+        .checks
+        .iter()
+        .map(|c| checks::evaluate(&st.name, &o.profile, c, &st.quantities))
+        .collect();
+    let figs = if draw {
+        let names: Vec<String> = st.cases.iter().map(|c| c.name.clone()).collect();
+        let levels: Vec<usize> = st.cases.iter().map(|c| c.resolved.shape.level).collect();
+        let (lo, hi) = (levels.iter().min().copied().unwrap_or(0), levels.iter().max().copied().unwrap_or(0));
+        let note = format!(
+            "rbcflow, profile {}: N = {}.",
+            o.profile,
+            if lo == hi { lo.to_string() } else { format!("{lo}-{hi}") }
+        );
+        let d = figures::StudyData {
+            cases: &st.cases,
+            data: &st.data,
+            quantities: &st.quantities,
+            table1_friction: table1_friction(p, &st.name),
+            note,
+        };
+        figures::render_study(&study.figures, &names, &d, &o.figures)
+    } else {
+        Vec::new()
+    };
+    (rows, figs)
+}
+
+/// Evaluates (and with `draw` renders) the selected studies; with `compute`, first
+/// computes their missing cases, study by study. A case that cannot be computed (an error
+/// that is not a numerical result) does not stop the others: the first such error is
+/// returned beside the outcome.
+fn evaluate_all(
+    p: &Pipeline,
+    o: &Options,
+    draw: bool,
+    compute: bool,
+) -> Result<(Outcome, Vec<StudyState>, Option<PipelineError>), PipelineError> {
+    let studies = resolve(p, o)?;
+    let mut first_error = None;
+    if compute {
+        // Study order: every case of the first study before the next study's.
+        for (_, cases) in &studies {
+            if let Err(e) = compute_missing(p, o, cases) {
+                eprintln!("error: {e}");
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    std::fs::create_dir_all(&o.figures).map_err(|e| PipelineError::Io {
+        path: o.figures.display().to_string(),
+        message: format!("cannot create the figures folder: {e}"),
+    })?;
+    let mut rows = Vec::new();
+    let mut figs = Vec::new();
+    let mut states = Vec::new();
+    for (name, cases) in studies {
+        let st = load_study(o, &name, cases);
+        let (r, f) = finish_study(p, o, &st, draw);
+        rows.extend(r);
+        figs.extend(f);
+        states.push(st);
+    }
+    Ok((Outcome { rows, figures: figs }, states, first_error))
+}
+
+/// `rbcflow run`: computes the missing cases, renders the figures, evaluates the checks
+/// and writes the report.
+pub fn run(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
+    let (out, states, error) = evaluate_all(p, o, true, true)?;
+    let mut figs = out.figures.clone();
+    // Figures 1 and 8 are schematics: drawn with every run of the whole pipeline.
+    if o.studies.is_empty() {
+        figs.extend(schematics(&o.figures));
+    }
+    report::write(p, o, &states, &out.rows, &figs)?;
+    match error {
+        Some(e) => Err(e),
+        None => Ok(Outcome { rows: out.rows, figures: figs }),
+    }
+}
+
+/// Figures 1 and 8 (schematics, no data).
+fn schematics(dir: &Path) -> Vec<FigureOutcome> {
+    let mut out = Vec::new();
+    type Draw = fn(&Path, &Path) -> Result<(), crate::plot::PlotError>;
+    let list: [(&str, &str, Draw); 2] = [
+        ("fig01", "The four membrane models (schematic)", crate::plot::fig01_models),
+        ("fig08", "The shear-flow frame and the angles theta and phi (schematic)", crate::plot::fig08_shear_frame),
+    ];
+    for (id, title, draw) in list {
+        let (png, svg) = (dir.join(format!("{id}.png")), dir.join(format!("{id}.svg")));
+        let r = draw(&png, &svg);
+        out.push(FigureOutcome {
+            id: id.into(),
+            title: title.into(),
+            caption: "Schematic (paper figures 1 and 8).".into(),
+            files: if r.is_ok() { vec![png, svg] } else { Vec::new() },
+            missing: Vec::new(),
+            error: r.err().map(|e| e.to_string()),
+        });
+    }
+    out
+}
+
+/// `rbcflow figures`: re-renders from the cache only (never runs a case).
+pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
+    let (mut out, _, _) = evaluate_all(p, o, true, false)?;
+    if o.studies.is_empty() {
+        out.figures.extend(schematics(&o.figures));
+    }
+    Ok(out)
+}
+
+/// `rbcflow check`: evaluates the checks from the cache only, writes `checks.json`.
+pub fn check(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
+    let (out, _, _) = evaluate_all(p, o, false, false)?;
+    report::write_checks_json(&o.figures, &out.rows)?;
+    Ok(out)
+}
+
+/// `rbcflow case ID`: computes one case (`study/case` at the profile) into the cache.
+pub fn run_case(p: &Pipeline, o: &Options, id: &str) -> Result<cache::Manifest, PipelineError> {
+    let (study, name) = id.split_once('/').ok_or_else(|| p.err("case", format!("{id:?} is not study/case")))?;
+    let cases = case::resolve_study(p, &o.profile, study)?;
+    let c = cases.iter().find(|c| c.name == name).ok_or_else(|| {
+        p.err(
+            "case",
+            format!(
+                "study {study:?} has no case {name:?} at profile {:?} (its cases: {})",
+                o.profile,
+                cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+            ),
+        )
+    })?;
+    compute_missing(p, &Options { studies: vec![study.into()], ..o.clone() }, std::slice::from_ref(c))?;
+    match o.cache.status(c) {
+        Status::Complete(m) => Ok(m),
+        other => Err(PipelineError::Io {
+            path: o.cache.entry(c).display().to_string(),
+            message: format!("not complete after computing: {}", status_word(&other)),
+        }),
+    }
+}

@@ -1,0 +1,171 @@
+//! `REPORT.md` and `checks.json` in the figures folder: per study its point, figures,
+//! checks (the paper's statement and line, the measured numbers, expectation, verdict)
+//! and the cost of each case. The report holds no date, so that regenerating it from an
+//! unchanged cache gives the same file.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::cache::write_atomic;
+use super::checks::CheckRow;
+use super::config::{Expectation, Pipeline};
+use super::figures::FigureOutcome;
+use super::{fmt_duration, Options, PipelineError, StudyState};
+
+fn io(path: &Path, e: impl std::fmt::Display) -> PipelineError {
+    PipelineError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Writes `checks.json` (one object per row).
+pub fn write_checks_json(dir: &Path, rows: &[CheckRow]) -> Result<(), PipelineError> {
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let path = dir.join("checks.json");
+    let text = serde_json::to_vec_pretty(rows).expect("rows serialise");
+    write_atomic(&path, &text).map_err(|e| io(&path, e))
+}
+
+fn verdict_cell(r: &CheckRow) -> String {
+    match (r.expectation, r.verdict.as_str()) {
+        (_, "skipped") => "skipped".into(),
+        (Expectation::Holds, "holds") => "**holds**".into(),
+        (Expectation::Holds, v) => format!("**FAILS** ({v})"),
+        (Expectation::Differs, "holds") => "**now holds** (update the expectation)".into(),
+        (Expectation::Differs, "differs") => "differs, as recorded".into(),
+        (Expectation::Differs, v) => v.to_string(),
+    }
+}
+
+fn escape(s: &str) -> String {
+    s.replace('|', "\\|").replace('\n', " ")
+}
+
+/// Writes `REPORT.md` and `checks.json`.
+pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow], figs: &[FigureOutcome]) -> Result<(), PipelineError> {
+    let mut s = String::new();
+    let prof = p.profile(&o.profile)?;
+    let count = |f: &dyn Fn(&CheckRow) -> bool| rows.iter().filter(|r| f(r)).count();
+    let _ = writeln!(s, "# rbcflow reproduction report: profile `{}`\n", o.profile);
+    let _ = writeln!(
+        s,
+        "Puthumana et al., JFM 979 A44 (2024), reproduced by `rbcflow run --profile {}` from `{}` (physics version {}). {}\n",
+        o.profile,
+        p.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
+        super::case::PHYSICS_VERSION,
+        prof.description
+    );
+    let _ = writeln!(
+        s,
+        "Checks: {} hold as the paper says; {} differ from the paper, as recorded with the reason; {} FAIL (expected to hold); {} newly hold; {} not evaluated; {} skipped at this profile.\n",
+        count(&|r| r.expectation == Expectation::Holds && r.verdict == "holds"),
+        count(&|r| r.expectation == Expectation::Differs && r.verdict == "differs"),
+        count(&|r| r.fails()),
+        count(&|r| r.newly_holds()),
+        count(&|r| r.verdict == "not-evaluated"),
+        count(&|r| r.verdict == "skipped"),
+    );
+    let _ = writeln!(s, "Verdicts: **holds**: the paper's statement comes out of our solver; *differs, as recorded*: it does not, and the reason is stated; **FAILS**: expected to hold and does not. A check is never loosened to pass.\n");
+    for st in states {
+        let study = &p.file.studies[&st.name];
+        let _ = writeln!(s, "## {}: {} (paper section {})\n", st.name, study.title, study.section);
+        if let Some(c) = st.cases.first() {
+            let d = &c.derived;
+            let _ = writeln!(
+                s,
+                "Point: {:?}, eta_ext = {} mPa s{}; R = {:.4} um, t* = {:.4} ms, rate = {:.4} 1/s -> lambda = {:.4}, rate* = {:.4}, Table 1 C_f* = {:.4e} ({}).\n",
+                c.point.flow,
+                c.point.eta_ext_mPa_s,
+                c.point.shear_stress_Pa.map(|t| format!(", tau = {t} Pa")).unwrap_or_default(),
+                d.radius_um,
+                d.time_unit_s * 1e3,
+                d.rate_per_s,
+                d.viscosity_ratio,
+                d.rate,
+                super::table1_friction(p, &st.name),
+                d.formulas
+            );
+        }
+        let ids: Vec<&str> = study.figures.iter().map(|f| f.id.as_str()).collect();
+        for f in figs.iter().filter(|f| ids.contains(&f.id.as_str())) {
+            let _ = writeln!(s, "### {}: {}\n", f.id, f.title);
+            if !f.files.is_empty() {
+                let _ = writeln!(s, "![{}]({}.png)\n", f.id, f.id);
+            } else if !f.missing.is_empty() {
+                let _ = writeln!(s, "**Not drawn: cases missing from the cache: {}.**\n", f.missing.join(", "));
+            } else if let Some(e) = &f.error {
+                let _ = writeln!(s, "**Not drawn: {e}.**\n");
+            }
+            let _ = writeln!(s, "{}\n", f.caption);
+        }
+        let _ = writeln!(s, "### Checks\n");
+        let _ = writeln!(s, "| id | the paper (line) | measured | expectation | verdict | note |\n|---|---|---|---|---|---|");
+        for r in rows.iter().filter(|r| r.study == st.name) {
+            let measured: Vec<String> = r.measured.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            let _ = writeln!(
+                s,
+                "| `{}` | {} (L{}) | {}{} | {} | {} | {} |",
+                r.id,
+                escape(&r.statement),
+                r.paper_line,
+                escape(&measured.join(", ")),
+                r.tolerance.map(|t| format!("; tol = {t}")).unwrap_or_default(),
+                r.expectation.word(),
+                verdict_cell(r),
+                escape(r.note.as_deref().unwrap_or(""))
+            );
+        }
+        let _ = writeln!(s, "\n### Cases\n");
+        let _ = writeln!(s, "| case | model | N | lambda | rate* | C_f* | span (t*) | status | steps | wall | regime |\n|---|---|---|---|---|---|---|---|---|---|---|");
+        for c in &st.cases {
+            let m = &c.resolved.model;
+            let (status, steps, wall) = match st.manifests.get(&c.name) {
+                Some(man) => (man.status.clone(), man.steps.to_string(), fmt_duration(man.wall_s)),
+                None => ("missing".into(), "-".into(), "-".into()),
+            };
+            let regime = st.quantities[&c.name]
+                .as_ref()
+                .map(|q| match &q["regime"] {
+                    super::expr::Value::Str(r) => r.clone(),
+                    other => other.to_string(),
+                })
+                .unwrap_or_else(|| "-".into());
+            let _ = writeln!(
+                s,
+                "| {} | {:?} | {} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} |",
+                c.name,
+                m.kind,
+                c.resolved.shape.level,
+                m.viscosity_ratio,
+                c.resolved_rate(),
+                if m.kind.is_double_layer() { format!("{:.3e}", m.friction) } else { "-".into() },
+                c.resolved.end,
+                status,
+                steps,
+                wall,
+                regime
+            );
+        }
+        let _ = writeln!(s);
+    }
+    let others: Vec<&FigureOutcome> = figs
+        .iter()
+        .filter(|f| !states.iter().any(|st| p.file.studies[&st.name].figures.iter().any(|x| x.id == f.id)))
+        .collect();
+    if !others.is_empty() {
+        let _ = writeln!(s, "## Schematics\n");
+        for f in others {
+            let _ = writeln!(s, "### {}: {}\n", f.id, f.title);
+            if f.files.is_empty() {
+                let _ = writeln!(s, "**Not drawn: {}.**\n", f.error.as_deref().unwrap_or("unknown error"));
+            } else {
+                let _ = writeln!(s, "![{}]({}.png)\n", f.id, f.id);
+            }
+        }
+    }
+    std::fs::create_dir_all(&o.figures).map_err(|e| io(&o.figures, e))?;
+    let path = o.figures.join("REPORT.md");
+    write_atomic(&path, s.as_bytes()).map_err(|e| io(&path, e))?;
+    write_checks_json(&o.figures, rows)
+}

@@ -1,0 +1,173 @@
+//! The pipeline subcommands of the `rbcflow` binary: `run`, `list`, `figures`, `check`,
+//! `case` (README "The pipeline"). Exit codes: 0 when every check expected to hold holds,
+//! 1 when one does not, 2 for bad input or a failure to compute or write.
+
+use std::path::PathBuf;
+
+use rbcflow::pipeline::{self, cache::Cache, config::Pipeline, Options, Outcome};
+
+/// The error that makes the exit code 1: a check expected to hold does not.
+#[derive(Debug)]
+pub struct ChecksFailed(pub usize);
+
+impl std::fmt::Display for ChecksFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} check(s) expected to hold do not (see the report)", self.0)
+    }
+}
+
+impl std::error::Error for ChecksFailed {}
+
+/// Options common to the pipeline commands.
+#[derive(clap::Args, Debug)]
+pub struct Common {
+    /// Profile (ci, quick, paper, or one defined in pipeline.toml; default: its
+    /// [pipeline] default_profile).
+    #[arg(long)]
+    profile: Option<String>,
+    /// Only this study (repeat for several); default: every study of the profile.
+    #[arg(long = "study")]
+    studies: Vec<String>,
+    /// Cache directory (default $RBCFLOW_CACHE, else .rbcflow-cache).
+    #[arg(long)]
+    cache: Option<PathBuf>,
+    /// The pipeline file.
+    #[arg(long, default_value = "pipeline.toml")]
+    pipeline: PathBuf,
+}
+
+/// `rbcflow run` and `rbcflow figures`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Cases computed at once (the cores are shared between them).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Recompute the cases even when cached.
+    #[arg(long)]
+    force: bool,
+    /// Figures and report folder (default figures/<profile>).
+    #[arg(long)]
+    figures: Option<PathBuf>,
+}
+
+/// `rbcflow case`.
+#[derive(clap::Args, Debug)]
+pub struct CaseArgs {
+    /// The case, as study/case (see `rbcflow list`).
+    id: String,
+    #[command(flatten)]
+    common: Common,
+    /// Recompute even when cached.
+    #[arg(long)]
+    force: bool,
+}
+
+type Result = std::result::Result<(), Box<dyn std::error::Error>>;
+
+fn setup(c: &Common, jobs: usize, force: bool, figures: Option<PathBuf>) -> std::result::Result<(Pipeline, Options), Box<dyn std::error::Error>> {
+    let p = Pipeline::load(&c.pipeline)?;
+    let profile = c.profile.clone().unwrap_or_else(|| p.file.pipeline.default_profile.clone());
+    p.profile(&profile)?;
+    if jobs == 0 {
+        return Err("--jobs 0: allowed 1 or more".into());
+    }
+    if let Some(dir) = &c.cache {
+        // The quasi-sphere references of the runs go to the same cache (read through
+        // $RBCFLOW_CACHE by the scene layer); set before any thread starts.
+        std::env::set_var("RBCFLOW_CACHE", dir);
+    }
+    let figures = figures.unwrap_or_else(|| PathBuf::from("figures").join(&profile));
+    let o = Options {
+        profile,
+        studies: c.studies.clone(),
+        jobs,
+        force,
+        cache: Cache::locate(c.cache.clone()),
+        figures,
+    };
+    Ok((p, o))
+}
+
+fn summarise(o: &Options, out: &Outcome, report: bool) -> Result {
+    for f in &out.figures {
+        if !f.missing.is_empty() {
+            eprintln!("figure {}: not drawn, cases missing from the cache: {}", f.id, f.missing.join(", "));
+        } else if let Some(e) = &f.error {
+            eprintln!("figure {}: not drawn: {e}", f.id);
+        }
+    }
+    for r in &out.rows {
+        if r.verdict == "skipped" {
+            continue;
+        }
+        let flag = if r.fails() {
+            "FAIL"
+        } else if r.newly_holds() {
+            "NOW HOLDS"
+        } else {
+            "ok"
+        };
+        let measured: Vec<String> = r.measured.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        println!("{flag:>9}  {}/{}  expected {}, verdict {}  [{}]", r.study, r.id, r.expectation.word(), r.verdict, measured.join(", "));
+    }
+    let drawn = out.figures.iter().filter(|f| !f.files.is_empty()).count();
+    println!(
+        "{} figure(s) drawn in {}{}",
+        drawn,
+        o.figures.display(),
+        if report { "; report in REPORT.md and checks.json there" } else { "" }
+    );
+    let failed = out.rows.iter().filter(|r| r.fails()).count();
+    if failed > 0 {
+        return Err(Box::new(ChecksFailed(failed)));
+    }
+    Ok(())
+}
+
+pub fn run(a: RunArgs) -> Result {
+    let (p, o) = setup(&a.common, a.jobs, a.force, a.figures)?;
+    let out = pipeline::run(&p, &o)?;
+    summarise(&o, &out, true)
+}
+
+pub fn figures(a: RunArgs) -> Result {
+    if a.force || a.jobs != 1 {
+        return Err("rbcflow figures renders from the cache only: --force and --jobs do not apply".into());
+    }
+    let (p, o) = setup(&a.common, 1, false, a.figures)?;
+    let out = pipeline::figures(&p, &o)?;
+    for f in &out.figures {
+        if !f.missing.is_empty() {
+            eprintln!("figure {}: not drawn, cases missing from the cache: {}", f.id, f.missing.join(", "));
+        } else if let Some(e) = &f.error {
+            eprintln!("figure {}: not drawn: {e}", f.id);
+        } else {
+            println!("figure {}: {}", f.id, f.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+        }
+    }
+    Ok(())
+}
+
+pub fn check(a: RunArgs) -> Result {
+    if a.force || a.jobs != 1 {
+        return Err("rbcflow check evaluates from the cache only: --force and --jobs do not apply".into());
+    }
+    let (p, o) = setup(&a.common, 1, false, a.figures)?;
+    let out = pipeline::check(&p, &o)?;
+    summarise(&o, &out, false)
+}
+
+pub fn list(c: Common) -> Result {
+    let (p, o) = setup(&c, 1, false, None)?;
+    print!("{}", pipeline::list(&p, &o)?);
+    Ok(())
+}
+
+pub fn case(a: CaseArgs) -> Result {
+    let (p, o) = setup(&a.common, 1, a.force, None)?;
+    let m = pipeline::run_case(&p, &o, &a.id)?;
+    println!("{}", serde_json::to_string(&m)?);
+    Ok(())
+}

@@ -1,0 +1,310 @@
+//! The pipeline end to end on a tiny study (level 1, a capsule from a sphere, t* = 0.2):
+//! cache miss then hit, keys, `figures` and `check` from the cache only, the expectation
+//! logic and exit codes, the figure files, bad `pipeline.toml` files, a corrupt entry.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rbcflow-pipeline-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A tiny pipeline: one study, two cases (capsule and capsule-capsule), three checks
+/// (one holds, one is recorded as differing, and `failing` optionally expects to hold
+/// and does not).
+fn tiny(failing: bool) -> String {
+    let fail = if failing {
+        r#"
+[[studies.tiny.checks]]
+id = "wrong-on-purpose"
+statement = "a statement that does not hold"
+line = 1
+expr = "a.t_end > 1e9"
+expectation = "holds"
+profiles = ["ci"]
+"#
+    } else {
+        ""
+    };
+    format!(
+        r#"
+[pipeline]
+studies = ["tiny"]
+default_profile = "ci"
+
+[constants]
+cell_volume_um3 = 94.0
+shear_modulus_uN_per_m = 6.0
+eta_int_mPa_s = 10.0
+friction_pN_s_per_um3 = 144.0
+
+[cost]
+source = "test"
+strain_per_step = 0.025
+[cost.seconds_per_step.1]
+capsule = 0.01
+
+[profiles.ci]
+description = "test profile"
+set = {{ "shape.level" = 1 }}
+
+[profiles.other]
+description = "a longer span"
+set = {{ "shape.level" = 1, "time.end" = 0.3 }}
+
+[studies.tiny]
+title = "tiny"
+section = "test"
+point = {{ flow = "shear", eta_ext_mPa_s = 10.0, shear_stress_Pa = 0.5 }}
+
+[studies.tiny.scene]
+shape = {{ kind = "sphere" }}
+model = {{ kind = "capsule" }}
+time = {{ end = 0.2, scheme = "explicit" }}
+output = {{ every = 0.05 }}
+
+[[studies.tiny.cases]]
+name = "a"
+[[studies.tiny.cases]]
+name = "b"
+set = {{ "model.kind" = "capsule-capsule" }}
+
+[[studies.tiny.figures]]
+id = "fig99"
+title = "tiny"
+caption = "D against t*."
+[[studies.tiny.figures.panels]]
+letter = "(a)"
+kind = "timeseries"
+y = "D"
+x_label = "t*"
+y_label = "D"
+series = [{{ cases = "a" }}, {{ cases = "b" }}]
+
+[[studies.tiny.checks]]
+id = "reaches-the-end"
+statement = "the runs reach their end"
+line = 1
+expr = "a.t_end >= 0.2 - 1e-9 and b.t_end >= 0.2 - 1e-9"
+expectation = "holds"
+profiles = ["ci", "other"]
+
+[[studies.tiny.checks]]
+id = "recorded-difference"
+statement = "a statement our solver does not reproduce"
+line = 2
+expr = "a.d_final < 0"
+expectation = "differs"
+reason = "D is positive in shear"
+profiles = ["ci"]
+{fail}"#
+    )
+}
+
+struct Env {
+    dir: PathBuf,
+}
+
+impl Env {
+    fn new(name: &str, failing: bool) -> Self {
+        let dir = tmp(name);
+        std::fs::write(dir.join("pipeline.toml"), tiny(failing)).unwrap();
+        Env { dir }
+    }
+
+    fn run(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+            .args(args)
+            .args(["--pipeline", "pipeline.toml", "--cache", "cache"])
+            .current_dir(&self.dir)
+            .output()
+            .expect("run rbcflow")
+    }
+
+    fn entries(&self) -> Vec<PathBuf> {
+        let d = self.dir.join("cache/cases");
+        let mut v: Vec<PathBuf> = std::fs::read_dir(&d).map(|r| r.map(|e| e.unwrap().path()).collect()).unwrap_or_default();
+        v.sort();
+        v
+    }
+}
+
+fn text(o: &Output) -> String {
+    format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{} is not a PNG", path.display());
+    let be = |k: usize| u32::from_be_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn run_then_cached_rerun_figures_and_checks() {
+    let env = Env::new("run", false);
+    // `figures` and `check` on an empty cache never run a case.
+    let f = env.run(&["figures"]);
+    assert!(f.status.success(), "{}", text(&f));
+    assert!(String::from_utf8_lossy(&f.stderr).contains("cases missing from the cache: a, b"), "{}", text(&f));
+    assert!(env.entries().is_empty(), "figures ran a case");
+    let c = env.run(&["check"]);
+    assert_eq!(c.status.code(), Some(1), "a check that cannot be evaluated does not hold: {}", text(&c));
+    assert!(env.entries().is_empty(), "check ran a case");
+
+    // First run: both cases computed, figure drawn, checks as expected.
+    let r = env.run(&["run"]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("computing 2 case(s)"), "{}", text(&r));
+    let entries = env.entries();
+    assert_eq!(entries.len(), 2);
+    for e in &entries {
+        assert!(e.join("complete.json").exists() && e.join("scene.toml").exists());
+    }
+    let figs = env.dir.join("figures/ci");
+    let (w, h) = png_size(&figs.join("fig99.png"));
+    assert!(w > 100 && h > 100, "{w} x {h}");
+    let svg = std::fs::read_to_string(figs.join("fig99.svg")).unwrap();
+    assert!(svg.trim_start().starts_with("<svg") || svg.trim_start().starts_with("<?xml"));
+    assert!(svg.trim_end().ends_with("</svg>"));
+    let report = std::fs::read_to_string(figs.join("REPORT.md")).unwrap();
+    assert!(report.contains("reaches-the-end") && report.contains("differs, as recorded"), "{report}");
+    let checks: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(figs.join("checks.json")).unwrap()).unwrap();
+    let rows = checks.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    for key in ["study", "id", "statement", "paper_line", "measured", "expectation", "verdict", "profile"] {
+        assert!(rows[0].get(key).is_some(), "checks.json lacks {key}");
+    }
+    assert_eq!(rows[0]["verdict"], "holds");
+    assert_eq!(rows[1]["verdict"], "differs");
+    assert_eq!(rows[1]["expectation"], "differs");
+
+    // Rerun with nothing changed: no case computed, same report.
+    let manifest = std::fs::read(entries[0].join("complete.json")).unwrap();
+    let r2 = env.run(&["run"]);
+    assert_eq!(r2.status.code(), Some(0), "{}", text(&r2));
+    assert!(!String::from_utf8_lossy(&r2.stderr).contains("computing"), "{}", text(&r2));
+    assert_eq!(std::fs::read(entries[0].join("complete.json")).unwrap(), manifest);
+    assert_eq!(std::fs::read_to_string(figs.join("REPORT.md")).unwrap(), report);
+
+    // `check` from the cache: exit 0, nothing computed.
+    let c2 = env.run(&["check"]);
+    assert_eq!(c2.status.code(), Some(0), "{}", text(&c2));
+
+    // Another profile changes the scene (time.end): new keys, two new entries.
+    let r3 = env.run(&["run", "--profile", "other"]);
+    assert_eq!(r3.status.code(), Some(0), "{}", text(&r3));
+    assert_eq!(env.entries().len(), 4);
+
+    // A corrupt entry is reported and recomputed, never used.
+    let ts = entries[0].join("run/timeseries.csv");
+    let mut t = std::fs::read_to_string(&ts).unwrap();
+    t.push_str("garbage\n");
+    std::fs::write(&ts, t).unwrap();
+    let r4 = env.run(&["run"]);
+    assert_eq!(r4.status.code(), Some(0), "{}", text(&r4));
+    let err = String::from_utf8_lossy(&r4.stderr);
+    assert!(err.contains("not used") && err.contains("computing 1 case(s)"), "{}", text(&r4));
+    assert_eq!(std::fs::read_to_string(figs.join("REPORT.md")).unwrap(), report);
+
+    // `list` shows both cached.
+    let l = env.run(&["list"]);
+    assert!(l.status.success());
+    assert_eq!(String::from_utf8_lossy(&l.stdout).matches("cached").count(), 2, "{}", text(&l));
+}
+
+#[test]
+fn a_failing_holds_check_exits_one() {
+    let env = Env::new("fail", true);
+    let r = env.run(&["run"]);
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r));
+    let out = String::from_utf8_lossy(&r.stdout);
+    assert!(out.contains("FAIL") && out.contains("wrong-on-purpose"), "{}", text(&r));
+    let report = std::fs::read_to_string(env.dir.join("figures/ci/REPORT.md")).unwrap();
+    assert!(report.contains("**FAILS**"), "{report}");
+}
+
+#[test]
+fn case_command_computes_one_case() {
+    let env = Env::new("case", false);
+    let r = env.run(&["case", "tiny/b"]);
+    assert!(r.status.success(), "{}", text(&r));
+    assert_eq!(env.entries().len(), 1);
+    let bad = env.run(&["case", "tiny/zz"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no case \"zz\""), "{}", text(&bad));
+}
+
+/// Each bad file exits with 2 and names the problem.
+#[test]
+fn bad_pipeline_files_exit_two_naming_the_problem() {
+    let good = tiny(false);
+    let cases: Vec<(String, &str)> = vec![
+        (good.replace("studies = [\"tiny\"]", "studies = [\"tiny\", \"nope\"]"), "nope"),
+        (good.replace("title = \"tiny\"\nsection", "title = \"tiny\"\ncolour = 1\nsection"), "colour"),
+        (good.replace("\"model.kind\" = \"capsule-capsule\"", "\"flow.rat\" = 1.0"), "rat"),
+        (good.replace("shear_stress_Pa = 0.5", "shear_stress_Pa = nan"), "shear_stress_Pa"),
+        (good.replace("[profiles.other]\ndescription", "[profiles.other]\nstudies = [\"missing\"]\ndescription"), "missing"),
+        (good.replace("expr = \"a.d_final < 0\"", "expr = \"zz.d_final < 0\""), "zz"),
+        (good.replace("expr = \"a.d_final < 0\"", "expr = \"a.colour < 0\""), "colour"),
+        (good.replace("reason = \"D is positive in shear\"\n", ""), "reason"),
+        (good.replace("\"model.kind\" = \"capsule-capsule\"", "\"flow.rate\" = 1.0"), "study point"),
+        (good.replace("\"model.kind\" = \"capsule-capsule\"", "\"model.kind\" = \"capsul\""), "capsul"),
+        (good.replace("[pipeline]", "[pipeline"), "syntax"),
+    ];
+    for (i, (text_, needle)) in cases.iter().enumerate() {
+        let dir = tmp(&format!("bad{i}"));
+        std::fs::write(dir.join("pipeline.toml"), text_).unwrap();
+        let o = Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+            .args(["list", "--pipeline", "pipeline.toml", "--cache", "cache"])
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "case {i}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle) && err.contains("pipeline.toml"), "case {i}: expected {needle:?} in: {err}");
+    }
+    // An unknown study or profile on the command line.
+    let env = Env::new("badargs", false);
+    for (args, needle) in [(vec!["list", "--profile", "nope"], "unknown profile"), (vec!["run", "--study", "nope"], "unknown study")] {
+        let o = env.run(&args);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        assert!(String::from_utf8_lossy(&o.stderr).contains(needle), "{}", text(&o));
+    }
+}
+
+/// The cache key follows every scene value and the profile; not the case's label.
+#[test]
+fn keys_change_with_the_scene() {
+    use rbcflow::pipeline::{case::resolve_study, config::Pipeline};
+    let p = Pipeline::parse(Path::new("pipeline.toml"), &tiny(false)).unwrap();
+    let a = resolve_study(&p, "ci", "tiny").unwrap();
+    let b = resolve_study(&p, "other", "tiny").unwrap();
+    assert_ne!(a[0].key, a[1].key);
+    assert_ne!(a[0].key, b[0].key);
+    let again = resolve_study(&p, "ci", "tiny").unwrap();
+    assert_eq!(a[0].key, again[0].key);
+    let relabelled = tiny(false).replace("name = \"a\"", "name = \"a\"\nlabel = \"A\"");
+    let p2 = Pipeline::parse(Path::new("pipeline.toml"), &relabelled).unwrap();
+    assert_eq!(resolve_study(&p2, "ci", "tiny").unwrap()[0].key, a[0].key);
+    let tol = tiny(false).replace("scheme = \"explicit\"", "scheme = \"explicit\", tolerance = 2e-4");
+    let p3 = Pipeline::parse(Path::new("pipeline.toml"), &tol).unwrap();
+    assert_ne!(resolve_study(&p3, "ci", "tiny").unwrap()[0].key, a[0].key);
+    // The point's conversion is recorded: Ca = tau R / mu_s.
+    assert!((a[0].derived.rate - 0.5 * 2.8206e-6 / 6e-6).abs() < 1e-4);
+}
+
+/// The project's own pipeline.toml is valid at every profile.
+#[test]
+fn the_project_pipeline_is_valid() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipeline.toml");
+    let p = rbcflow::pipeline::config::Pipeline::load(&path).unwrap();
+    for profile in ["ci", "quick", "paper"] {
+        for s in p.studies_for(profile, &[]).unwrap() {
+            assert!(!rbcflow::pipeline::case::resolve_study(&p, profile, &s).unwrap().is_empty());
+        }
+    }
+}
