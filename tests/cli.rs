@@ -144,3 +144,56 @@ fn bad_input_is_rejected_with_the_value_and_range() {
         }
     }
 }
+
+/// A scene with a value that is not allowed fails before running, naming the key path, the
+/// line, the value and the allowed values (enum keys) or the range (`[numerics]` keys).
+#[test]
+fn bad_scene_values_are_rejected_with_key_and_allowed_values() {
+    let dir = std::env::temp_dir().join(format!("rbcflow-cli-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = "[shape]\nkind = \"sphere\"\nlevel = 1\n[model]\nkind = \"capsule\"\n[flow]\nkind = \"shear\"\nrate = 0.1\n[time]\nend = 0.1\n";
+    let cases: [(&str, &[&str]); 3] = [
+        (
+            "[numerics]\nsolve = \"cholesky\"\n",
+            &[
+                "scene key numerics.solve",
+                "line 12",
+                "cholesky",
+                "expected `lu` or `gmres`",
+            ],
+        ),
+        (
+            "[numerics]\nmembrane_quadrature_degree = 0\n",
+            &["numerics.membrane_quadrature_degree = 0", "allowed 1..=40"],
+        ),
+        (
+            "[numerics]\ntension_tolerance = -1e-10\n",
+            &[
+                "numerics.tension_tolerance",
+                "-0.0000000001",
+                "allowed 0 < value <= 0.1",
+            ],
+        ),
+    ];
+    for (k, (extra, needles)) in cases.iter().enumerate() {
+        let file = dir.join(format!("bad{k}.toml"));
+        std::fs::write(&file, format!("{base}{extra}")).unwrap();
+        let out_dir = dir.join(format!("out{k}"));
+        let out = rbcflow(&[
+            "scene",
+            file.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{extra:?} should fail");
+        assert!(
+            !out_dir.exists(),
+            "{extra:?}: a rejected scene wrote output"
+        );
+        for n in *needles {
+            assert!(err.contains(n), "{extra:?}: message {err:?} lacks {n:?}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -306,7 +306,7 @@ fn scene_rejects_unknown_keys_naming_them() {
 
 #[test]
 fn scene_rejects_out_of_range_values_naming_key_value_and_range() {
-    let cases: [(&str, &str, &str, &str); 6] = [
+    let cases: [(&str, &str, &str, &str); 5] = [
         ("level = 1", "level = 9", "shape.level", "9"),
         ("rate = 0.1", "rate = 1e9", "flow.rate", "1000000000"),
         ("end = 1.0", "end = -1.0", "time.end", "-1"),
@@ -315,12 +315,6 @@ fn scene_rejects_out_of_range_values_naming_key_value_and_range() {
             "kind = \"capsule\"\nshear_modulus = -2.0",
             "model.shear_modulus",
             "-2",
-        ),
-        (
-            "kind = \"shear\"",
-            "kind = \"couette\"",
-            "flow.kind",
-            "couette",
         ),
         (
             "kind = \"capsule\"",
@@ -336,6 +330,16 @@ fn scene_rejects_out_of_range_values_naming_key_value_and_range() {
             "{e}"
         );
     }
+    // A string that is not one of the allowed ones: serde names the allowed values.
+    let e = scene_error(&BASE.replacen("kind = \"shear\"", "kind = \"couette\"", 1));
+    assert!(
+        e.contains("flow.kind")
+            && e.contains("couette")
+            && e.contains(
+                "expected one of `shear`, `planar-extension`, `axisymmetric-extension`, `none`"
+            ),
+        "{e}"
+    );
     let e = scene_error(&BASE.replace("[flow]", "[flow]\nviscosity_ratio = 0.0"));
     assert!(
         e.contains("flow.viscosity_ratio") && e.contains("allowed"),
@@ -1036,6 +1040,14 @@ fn interrupted_run_resumes_from_its_checkpoint() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("another scene") && e.contains("flow"), "{e}");
+    // Other numerics: refused too.
+    let text = BASE.replace("end = 1.0", "end = 1.5")
+        + "[output]\nevery = 0.25\nsnapshots = [0.25]\n[numerics]\ntension_tolerance = 1e-9\n";
+    let other = Scene::from_toml(&text).unwrap().resolve().unwrap();
+    let e = rbcflow::scene::resume(&other, &parts, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("another scene") && e.contains("numerics"), "{e}");
     // Nothing left to do.
     let e = rbcflow::scene::resume(&scene(1.0, 0.1), &parts, &mut |_| {})
         .unwrap_err()

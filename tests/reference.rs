@@ -527,7 +527,7 @@ end = 1.0
     assert!(
         e.contains("model.reference_symmetry")
             && e.contains("prolate")
-            && e.contains("\"axisymmetric\" | \"free\""),
+            && e.contains("expected `axisymmetric` or `free`"),
         "{e}"
     );
     let e = Scene::from_toml(&base.replace(

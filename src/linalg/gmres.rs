@@ -46,7 +46,7 @@ use thiserror::Error;
 /// Parameters of [`gmres`] / [`gmres_preconditioned`].
 ///
 /// `Default`: `restart = 50`, `max_iterations = 1000`, `rel_tol = 1e-12`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GmresParams {
     /// Krylov dimension `m` of one cycle before restarting (`≥ 1`). Memory is
     /// `min(m, n) · n` doubles for the basis plus `O(n + m²)`. Values larger than the

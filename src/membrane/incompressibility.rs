@@ -196,7 +196,7 @@ pub enum NullMode {
 }
 
 /// Parameters of the tension solve.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TensionParams {
     /// GMRES on the Schur complement. Default: restart 200, at most 4000 iterations,
     /// relative residual 1e-10.

@@ -443,6 +443,17 @@ fn check_precomputed(
     Ok(())
 }
 
+/// The numerical parameters of a model: the membrane quadrature (every membrane term, the
+/// mass matrix, the quasi-sphere relaxation), the boundary-integral quadrature and velocity
+/// solve, and the tension solve of incompressible bilayers. `Default` is what
+/// [`Model::new`] and [`Model::with_reference`] use (with their Stokes parameters).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ModelNumerics {
+    pub membrane: MechanicsParams,
+    pub stokes: StokesParams,
+    pub tension: TensionParams,
+}
+
 /// A model bound to a surface and a flow: the right-hand side of `d[X|R]/dt`.
 pub struct Model {
     params: ModelParams,
@@ -497,8 +508,27 @@ impl Model {
         stokes_params: StokesParams,
         precomputed: Option<QuasiSphere>,
     ) -> Result<Self, ModelError> {
+        let numerics = ModelNumerics {
+            stokes: stokes_params,
+            ..ModelNumerics::default()
+        };
+        Self::with_numerics(params, flow, surface, spec, initial, numerics, precomputed)
+    }
+
+    /// [`Model::with_reference`] with all the numerical parameters given (`numerics`); a
+    /// precomputed quasi-sphere must have been relaxed with the membrane quadrature
+    /// `numerics.membrane`.
+    pub fn with_numerics(
+        params: ModelParams,
+        flow: BackgroundFlow,
+        surface: &LoopSurface,
+        spec: &ShapeSpec,
+        initial: &[Point],
+        numerics: ModelNumerics,
+        precomputed: Option<QuasiSphere>,
+    ) -> Result<Self, ModelError> {
         params.validate()?;
-        let quad = MembraneQuadrature::new(surface, MechanicsParams::default())?;
+        let quad = MembraneQuadrature::new(surface, numerics.membrane)?;
         quad.check_ctrl(initial)?;
         if let Some(q) = &precomputed {
             check_precomputed(&quad, initial, &params, q)?;
@@ -563,7 +593,7 @@ impl Model {
                 ));
             }
         }
-        let stokes = StokesSolver::new(surface, stokes_params)?;
+        let stokes = StokesSolver::new(surface, numerics.stokes)?;
         let mut edges: Vec<(usize, usize)> = surface
             .mesh()
             .triangles()
@@ -586,7 +616,7 @@ impl Model {
             cytoskeleton_elastic,
             helfrich,
             area,
-            tension_params: TensionParams::default(),
+            tension_params: numerics.tension,
         })
     }
 

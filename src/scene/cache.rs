@@ -7,8 +7,9 @@
 //! [`QuasiSphereParams`] (with its symmetry and `C0`), and by the code. The key
 //! ([`CacheKey`]) holds the shape spec (kind, axis, level), the number of control points, a
 //! 64-bit FNV-1a hash of the bit patterns of the initial control points (so that a change
-//! in the shape construction misses), the full parameters, and [`FORMAT_VERSION`], which
-//! must be bumped whenever the relaxation or the file format changes.
+//! in the shape construction misses), the full parameters, the membrane quadrature when it
+//! is not the default one, and [`FORMAT_VERSION`], which must be bumped whenever the
+//! relaxation or the file format changes.
 //!
 //! # Files
 //!
@@ -28,6 +29,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::SceneError;
+use crate::membrane::MechanicsParams;
 use crate::mesh::Point;
 use crate::model::{ModelError, QuasiSphere, QuasiSphereParams, QuasiSphereReport};
 use crate::shapes::ShapeSpec;
@@ -45,6 +47,11 @@ pub struct CacheKey {
     /// FNV-1a hash of the initial control points' bit patterns (16 hex digits).
     pub initial_hash: String,
     pub params: QuasiSphereParams,
+    /// The membrane quadrature of the relaxation when it is not the default one
+    /// (`[numerics] membrane_*`); `None`, the default, is left out of the key's text so that
+    /// files written before the key had it keep their names.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub membrane: Option<MechanicsParams>,
 }
 
 impl CacheKey {
@@ -62,6 +69,15 @@ impl CacheKey {
             n_control: initial.len(),
             initial_hash: format!("{:016x}", fnv1a(&bytes)),
             params: *params,
+            membrane: None,
+        }
+    }
+
+    /// The key of the same relaxation with the membrane quadrature `membrane`.
+    pub fn with_membrane(self, membrane: MechanicsParams) -> Self {
+        Self {
+            membrane: (membrane != MechanicsParams::default()).then_some(membrane),
+            ..self
         }
     }
 

@@ -1,14 +1,24 @@
 //! A run described as data: the TOML scene format (README, "Scenes"), its validation, and
 //! the runner that writes `timeseries.csv`, `summary.json` and VTU snapshots.
 //!
-//! Parsing ([`Scene::from_toml`]) rejects unknown keys (serde `deny_unknown_fields`);
-//! [`Scene::resolve`] fills the paper's defaults ([`ModelParams::paper`]) and checks every
-//! value, naming the key, the value and the allowed range ([`SceneError::OutOfRange`]).
+//! Parsing ([`Scene::from_toml`]) rejects unknown keys (serde `deny_unknown_fields`); the
+//! keys with a fixed set of values are enums parsed by serde (the model's own types where
+//! they exist, [`ModelKind`], [`ReferenceKind`], [`Symmetry`], [`VesicleMesh`], [`Scheme`],
+//! [`Axis`], and [`ShapeName`], [`LawName`], [`FlowName`], [`SolveName`]), so that a value
+//! that is not allowed is refused with the key path, the line and the allowed values
+//! ([`SceneError::Key`]). [`Scene::resolve`] fills the paper's defaults
+//! ([`ModelParams::paper`]) and the numerical ones ([`NumericsSection`], [`Numerics`]) and
+//! checks every value, naming the key, the value and the allowed range
+//! ([`SceneError::OutOfRange`]). [`Scene::to_toml_string`] writes a scene back (keys not
+//! given are left out), [`Scene::from_toml_value`] reads one from a `toml::Value` (as a
+//! scene with overrides applied).
 //! The runner ([`run`]) and the reference cache ([`cache`], used by [`prepare`]) are the
 //! only parts that do I/O.
 
 pub mod cache;
 mod run;
+#[cfg(test)]
+mod tests;
 
 pub use run::{
     output_times, prepare, resume, run, simulate, Prepared, Progress, RunSummary, Simulated,
@@ -18,20 +28,27 @@ pub use run::{
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::membrane::HyperelasticLaw;
+use crate::linalg::GmresParams;
+use crate::membrane::{HyperelasticLaw, MechanicsParams, TensionParams};
 use crate::model::{
-    LayerParams, ModelError, ModelKind, ModelParams, ReferenceKind, Symmetry, VesicleMesh,
-    DEFAULT_FRICTION, DEFAULT_FRICTION_NOTE,
+    LayerParams, ModelError, ModelKind, ModelNumerics, ModelParams, ReferenceKind, Symmetry,
+    VesicleMesh, DEFAULT_FRICTION, DEFAULT_FRICTION_NOTE,
 };
+use crate::quadrature::{MAX_TRIANGLE_DEGREE, MIN_TRIANGLE_DEGREE};
 use crate::shapes::{Axis, ShapeKind, ShapeSpec, ASPECT_RANGE, MAX_LEVEL};
 use crate::sim::{Scheme, StepParams};
-use crate::stokes::BackgroundFlow;
+use crate::stokes::{BackgroundFlow, SolveMethod, StokesParams, StokesQuadParams};
+use crate::tabulate::QuadratureParams;
 
 /// A scene that cannot be used, with the key, the value and what is allowed.
 #[derive(Debug, Error)]
 pub enum SceneError {
     #[error("scene: {0}")]
     Parse(String),
+    /// A value that cannot be read (unknown key, wrong type, a string that is not one of the
+    /// allowed ones): the key path and toml's message, with the line.
+    #[error("scene key {key}: {message}")]
+    Key { key: String, message: String },
     #[error("scene key {key} = {value} is out of range (allowed {allowed})")]
     OutOfRange {
         key: String,
@@ -66,17 +83,55 @@ fn out_of_range(key: &str, value: impl std::fmt::Display, allowed: &str) -> Scen
     }
 }
 
+/// `[shape] kind`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShapeName {
+    Sphere,
+    Spheroid,
+    Biconcave,
+}
+
+/// `law` of a layer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LawName {
+    Skalak,
+    NeoHookean,
+}
+
+/// `[flow] kind`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FlowName {
+    Shear,
+    PlanarExtension,
+    AxisymmetricExtension,
+    None,
+}
+
+/// `[numerics] solve`: how the boundary-integral system is solved ([`SolveMethod`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolveName {
+    Lu,
+    Gmres,
+}
+
 /// `[shape]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShapeSection {
     /// "sphere" | "spheroid" | "biconcave".
-    pub kind: String,
+    pub kind: ShapeName,
     /// Spheroid `r` in `X^2 + Y^2 + r^2 Z^2 = 1` (spheroid only).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub aspect: Option<f64>,
     /// Symmetry axis "x" | "y" | "z" (default "z").
-    pub axis: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axis: Option<Axis>,
     /// Subdivision level (default 2).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub level: Option<i64>,
 }
 
@@ -86,18 +141,25 @@ pub struct ShapeSection {
 #[serde(deny_unknown_fields)]
 pub struct LayerSection {
     /// "skalak" | "neo-hookean".
-    pub law: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub law: Option<LawName>,
     /// `G_s / mu_s`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub shear_modulus: Option<f64>,
     /// Skalak `C`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub dilatation: Option<f64>,
     /// `k_b / (R^2 mu_s)`; 0 = off.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub bending: Option<f64>,
     /// `C0 R`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub spontaneous_curvature: Option<f64>,
     /// `k_s / mu_s`; 0 = off.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub area_modulus: Option<f64>,
     /// `C_f*` (cytoskeleton section or `[model]` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub friction: Option<f64>,
 }
 
@@ -105,7 +167,7 @@ impl ModelSection {
     /// The single-layer keys of `[model]`.
     pub fn layer(&self) -> LayerSection {
         LayerSection {
-            law: self.law.clone(),
+            law: self.law,
             shear_modulus: self.shear_modulus,
             dilatation: self.dilatation,
             bending: self.bending,
@@ -127,28 +189,42 @@ impl LayerSection {
 #[serde(deny_unknown_fields)]
 pub struct ModelSection {
     /// "vesicle" | "capsule" | "vesicle-capsule" | "capsule-capsule".
-    pub kind: String,
+    pub kind: ModelKind,
     /// "initial" | "sphere" | "quasi-sphere" | "quasi-sphere-c0" (default "initial").
-    pub reference: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceKind>,
     /// "axisymmetric" | "free": symmetry of a quasi-sphere reference's relaxation (default
     /// "axisymmetric", the oblate branch; quasi-sphere references only).
-    pub reference_symmetry: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference_symmetry: Option<Symmetry>,
     /// Sliding between the layers (double layers; default true).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub sliding: Option<bool>,
     /// Relaxation rate of the global area drift of an incompressible bilayer (default 0).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub area_relaxation: Option<f64>,
     /// "normal" | "material": node motion of a pure vesicle (default "normal").
-    pub vesicle_mesh: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vesicle_mesh: Option<VesicleMesh>,
     /// Single-layer overrides (see [`LayerSection`]; no `serde(flatten)`, which does not
     /// combine with `deny_unknown_fields`).
-    pub law: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub law: Option<LawName>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub shear_modulus: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub dilatation: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub bending: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub spontaneous_curvature: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub area_modulus: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub friction: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub bilayer: Option<LayerSection>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cytoskeleton: Option<LayerSection>,
 }
 
@@ -157,13 +233,16 @@ pub struct ModelSection {
 #[serde(deny_unknown_fields)]
 pub struct FlowSection {
     /// "shear" | "planar-extension" | "axisymmetric-extension" | "none".
-    pub kind: String,
+    pub kind: FlowName,
     /// Dimensionless rate (Ca); required unless kind = "none".
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rate: Option<f64>,
     /// `lambda` (default 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub viscosity_ratio: Option<f64>,
     /// Stretching axis of the extensional flows (default "z").
-    pub axis: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axis: Option<Axis>,
 }
 
 /// `[time]`.
@@ -172,17 +251,27 @@ pub struct FlowSection {
 pub struct TimeSection {
     /// End time (t*).
     pub end: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_step: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_step: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub min_step: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub cfl: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_volume_drift: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_area_drift: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<i64>,
     /// "explicit" (default) | "linearly-implicit".
-    pub scheme: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scheme: Option<Scheme>,
     /// Accepted steps between Jacobian updates of the linearly implicit scheme (default 4).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub jacobian_every: Option<i64>,
 }
 
@@ -191,11 +280,85 @@ pub struct TimeSection {
 #[serde(deny_unknown_fields)]
 pub struct OutputSection {
     /// Sampling interval (t*); default `end/100`.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub every: Option<f64>,
     /// Snapshot times (t*).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub snapshots: Option<Vec<f64>>,
     /// Extra subdivision levels of the VTU display mesh (default 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub refine: Option<i64>,
+}
+
+impl OutputSection {
+    fn is_empty(&self) -> bool {
+        *self == OutputSection::default()
+    }
+}
+
+/// `[numerics]`: the numerical parameters, all optional; a missing key keeps the code's
+/// default, so that a scene without the section runs exactly as before the section existed.
+/// Resolved into [`Numerics`] (README, "rbcflow scene", for the table).
+///
+/// | key | default | allowed | maps to |
+/// |---|---|---|---|
+/// | `membrane_quadrature_degree` | 6 | 1..=40 | [`MechanicsParams`]`.quadrature.degree` |
+/// | `membrane_irregular_depth` | 3 | 0..=16 | [`MechanicsParams`]`.quadrature.irregular_depth` |
+/// | `measures_quadrature_degree` | 8 | 1..=40 | [`QuadratureParams`]`.degree` of the observables |
+/// | `measures_irregular_depth` | 8 | 0..=16 | [`QuadratureParams`]`.irregular_depth` of the observables |
+/// | `stokes_far_degree` | 5 | 1..=40 | [`StokesQuadParams`]`.far_degree` |
+/// | `stokes_near_degree` | 5 | 1..=40 | [`StokesQuadParams`]`.near_degree` |
+/// | `stokes_near_splits` | 2 | 0..=5 | [`StokesQuadParams`]`.near_splits` |
+/// | `stokes_near_factor` | 2 | 0 < value <= 100 | [`StokesQuadParams`]`.near_factor` |
+/// | `stokes_singular_depth` | 4 | 0..=12 | [`StokesQuadParams`]`.singular_depth` |
+/// | `stokes_singular_degree` | 6 | 1..=40 | [`StokesQuadParams`]`.singular_degree` |
+/// | `stokes_duffy_order` | 6 | 1..=20 | [`StokesQuadParams`]`.duffy_order` |
+/// | `solve` | "lu" | "lu", "gmres" | [`StokesParams`]`.solve` |
+/// | `stokes_tolerance` | 1e-10 (gmres only) | 0 < value <= 0.1 | [`SolveMethod::Gmres`]`.rel_tol` |
+/// | `stokes_max_iterations` | 1000 (gmres only) | 1..=1000000 | [`SolveMethod::Gmres`]`.max_iterations` |
+/// | `tension_tolerance` | 1e-10 | 0 < value <= 0.1 | [`TensionParams`]`.gmres.rel_tol` |
+/// | `tension_max_iterations` | 4000 | 1..=1000000 | [`TensionParams`]`.gmres.max_iterations` |
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsSection {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub membrane_quadrature_degree: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub membrane_irregular_depth: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub measures_quadrature_degree: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub measures_irregular_depth: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_far_degree: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_near_degree: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_near_splits: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_near_factor: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_singular_depth: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_singular_degree: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_duffy_order: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solve: Option<SolveName>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_tolerance: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_max_iterations: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tension_tolerance: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tension_max_iterations: Option<i64>,
+}
+
+impl NumericsSection {
+    fn is_empty(&self) -> bool {
+        *self == NumericsSection::default()
+    }
 }
 
 /// A scene file.
@@ -206,8 +369,36 @@ pub struct Scene {
     pub model: ModelSection,
     pub flow: FlowSection,
     pub time: TimeSection,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "OutputSection::is_empty")]
     pub output: OutputSection,
+    #[serde(default, skip_serializing_if = "NumericsSection::is_empty")]
+    pub numerics: NumericsSection,
+}
+
+/// The numerical parameters of a run, resolved from `[numerics]` (every parameter, the
+/// exposed ones and those the scene cannot change). `Default` is what a scene without
+/// `[numerics]` uses: the defaults of the parameter types.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Numerics {
+    /// Quadrature of the membrane terms, the mass matrix and the quasi-sphere relaxation.
+    pub membrane: MechanicsParams,
+    /// Boundary-integral quadrature and velocity solve.
+    pub stokes: StokesParams,
+    /// Tension solve of the incompressible bilayers.
+    pub tension: TensionParams,
+    /// Quadrature of the observables (area, volume, moments; [`crate::measures`]).
+    pub measures: QuadratureParams,
+}
+
+impl Numerics {
+    /// The parameters of the model ([`Model::with_numerics`](crate::model::Model::with_numerics)).
+    pub fn model(&self) -> ModelNumerics {
+        ModelNumerics {
+            membrane: self.membrane,
+            stokes: self.stokes,
+            tension: self.tension,
+        }
+    }
 }
 
 /// A scene with every default filled in and every value checked.
@@ -221,20 +412,31 @@ pub struct Resolved {
     pub every: f64,
     pub snapshots: Vec<f64>,
     pub refine: usize,
+    pub numerics: Numerics,
     /// Where each default that matters came from (e.g. the friction).
     pub notes: Vec<String>,
 }
 
-fn parse_axis(key: &str, v: &str) -> Result<Axis, SceneError> {
+/// The scene spelling of an enum value (`"vesicle-capsule"`).
+fn spelling<T: Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        other => format!("{other:?}"),
+    }
+}
+
+/// An integer key in `lo..=hi`, or `dflt` when not given.
+fn count(
+    key: &str,
+    v: Option<i64>,
+    dflt: usize,
+    lo: usize,
+    hi: usize,
+) -> Result<usize, SceneError> {
     match v {
-        "x" => Ok(Axis::X),
-        "y" => Ok(Axis::Y),
-        "z" => Ok(Axis::Z),
-        _ => Err(out_of_range(
-            key,
-            format!("\"{v}\""),
-            "\"x\" | \"y\" | \"z\"",
-        )),
+        None => Ok(dflt),
+        Some(n) if (lo as i64..=hi as i64).contains(&n) => Ok(n as usize),
+        Some(n) => Err(out_of_range(key, n, &format!("{lo}..={hi}"))),
     }
 }
 
@@ -267,22 +469,12 @@ fn apply_layer(
         Some(g) => finite(&key("shear_modulus"), g, 0.0, 1e6, true)?,
         None => g_default,
     };
-    let law = match sec.law.as_deref() {
-        None => layer.law.map(|l| match l {
-            HyperelasticLaw::Skalak { .. } => "skalak",
-            HyperelasticLaw::NeoHookean { .. } => "neo-hookean",
-        }),
-        Some(s @ ("skalak" | "neo-hookean")) => Some(s),
-        Some(other) => {
-            return Err(out_of_range(
-                &key("law"),
-                format!("\"{other}\""),
-                "\"skalak\" | \"neo-hookean\"",
-            ))
-        }
-    };
+    let law = sec.law.or(layer.law.map(|l| match l {
+        HyperelasticLaw::Skalak { .. } => LawName::Skalak,
+        HyperelasticLaw::NeoHookean { .. } => LawName::NeoHookean,
+    }));
     match law {
-        Some("skalak") => {
+        Some(LawName::Skalak) => {
             let c = match sec.dilatation {
                 Some(c) => finite(&key("dilatation"), c, 0.0, 1e6, false)?,
                 None if matches!(layer.law, Some(HyperelasticLaw::Skalak { .. })) => c_default,
@@ -298,7 +490,7 @@ fn apply_layer(
                 area_ratio: c,
             });
         }
-        Some(_) => {
+        Some(LawName::NeoHookean) => {
             if let Some(c) = sec.dilatation {
                 return Err(SceneError::Inconsistent {
                     key: key("dilatation"),
@@ -334,10 +526,37 @@ fn apply_layer(
     Ok(())
 }
 
+/// A deserialization error with its key path (none for a syntax error of the document).
+fn keyed(e: serde_path_to_error::Error<toml::de::Error>) -> SceneError {
+    let key = e.path().to_string();
+    let message = e.into_inner().to_string().trim_end().to_string();
+    if key.is_empty() || key == "." {
+        SceneError::Parse(message)
+    } else {
+        SceneError::Key { key, message }
+    }
+}
+
 impl Scene {
     /// Parses TOML text (unknown keys are rejected).
+    ///
+    /// A value that cannot be read is reported with its key path and toml's message, which
+    /// shows the line (for a string that is not allowed, serde's "unknown variant `foo`,
+    /// expected one of ..." lists the allowed ones).
     pub fn from_toml(text: &str) -> Result<Self, SceneError> {
-        toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string()))
+        serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(keyed)
+    }
+
+    /// Reads a scene from a TOML value (e.g. a scene with study overrides applied), with the
+    /// same checks as [`Scene::from_toml`] (without line numbers).
+    pub fn from_toml_value(value: toml::Value) -> Result<Self, SceneError> {
+        serde_path_to_error::deserialize(value).map_err(keyed)
+    }
+
+    /// The scene as a TOML document that [`Scene::from_toml`] reads back to an equal scene
+    /// (keys that are not given are left out).
+    pub fn to_toml_string(&self) -> Result<String, SceneError> {
+        toml::to_string(self).map_err(|e| SceneError::Parse(format!("cannot write TOML: {e}")))
     }
 
     /// Fills defaults and checks every value.
@@ -345,16 +564,16 @@ impl Scene {
         let mut notes = Vec::new();
         // [shape]
         let s = &self.shape;
-        let kind = match (s.kind.as_str(), s.aspect) {
-            ("sphere", None) => ShapeKind::Sphere,
-            ("biconcave", None) => ShapeKind::Biconcave,
-            ("spheroid", Some(a)) => {
+        let kind = match (s.kind, s.aspect) {
+            (ShapeName::Sphere, None) => ShapeKind::Sphere,
+            (ShapeName::Biconcave, None) => ShapeKind::Biconcave,
+            (ShapeName::Spheroid, Some(a)) => {
                 let (lo, hi) = ASPECT_RANGE;
                 ShapeKind::Spheroid {
                     aspect: finite("shape.aspect", a, lo, hi, false)?,
                 }
             }
-            ("spheroid", None) => {
+            (ShapeName::Spheroid, None) => {
                 return Err(SceneError::Inconsistent {
                     key: "shape.aspect".into(),
                     message: format!(
@@ -363,21 +582,14 @@ impl Scene {
                     ),
                 })
             }
-            ("sphere" | "biconcave", Some(a)) => {
+            (ShapeName::Sphere | ShapeName::Biconcave, Some(a)) => {
                 return Err(SceneError::Inconsistent {
                     key: "shape.aspect".into(),
                     message: format!("= {a} applies to kind = \"spheroid\" only"),
                 })
             }
-            (other, _) => {
-                return Err(out_of_range(
-                    "shape.kind",
-                    format!("\"{other}\""),
-                    "\"sphere\" | \"spheroid\" | \"biconcave\"",
-                ))
-            }
         };
-        let axis = parse_axis("shape.axis", s.axis.as_deref().unwrap_or("z"))?;
+        let axis = s.axis.unwrap_or(Axis::Z);
         let level = s.level.unwrap_or(2);
         if !(1..=MAX_LEVEL as i64).contains(&level) {
             return Err(out_of_range(
@@ -393,72 +605,29 @@ impl Scene {
         };
         // [model]
         let m = &self.model;
-        let mkind = match m.kind.as_str() {
-            "vesicle" => ModelKind::Vesicle,
-            "capsule" => ModelKind::Capsule,
-            "vesicle-capsule" => ModelKind::VesicleCapsule,
-            "capsule-capsule" => ModelKind::CapsuleCapsule,
-            other => {
-                return Err(out_of_range(
-                    "model.kind",
-                    format!("\"{other}\""),
-                    "\"vesicle\" | \"capsule\" | \"vesicle-capsule\" | \"capsule-capsule\"",
-                ))
-            }
-        };
+        let mkind = m.kind;
         let mut model = ModelParams::paper(mkind);
-        model.reference = match m.reference.as_deref().unwrap_or("initial") {
-            "initial" => ReferenceKind::Initial,
-            "sphere" => ReferenceKind::Sphere,
-            "quasi-sphere" => ReferenceKind::QuasiSphere,
-            "quasi-sphere-c0" => ReferenceKind::QuasiSphereC0,
-            other => {
-                return Err(out_of_range(
-                    "model.reference",
-                    format!("\"{other}\""),
-                    "\"initial\" | \"sphere\" | \"quasi-sphere\" | \"quasi-sphere-c0\"",
-                ))
-            }
-        };
-        if let Some(v) = m.reference_symmetry.as_deref() {
-            model.reference_symmetry = match v {
-                "axisymmetric" => Symmetry::Axisymmetric,
-                "free" => Symmetry::Free,
-                other => {
-                    return Err(out_of_range(
-                        "model.reference_symmetry",
-                        format!("\"{other}\""),
-                        "\"axisymmetric\" | \"free\"",
-                    ))
-                }
-            };
+        model.reference = m.reference.unwrap_or(ReferenceKind::Initial);
+        if let Some(v) = m.reference_symmetry {
+            model.reference_symmetry = v;
             if model.quasi_sphere_params().is_none() {
                 return Err(SceneError::Inconsistent {
                     key: "model.reference_symmetry".into(),
                     message: format!(
-                        "= \"{v}\" applies to reference = \"quasi-sphere\" | \"quasi-sphere-c0\" only"
+                        "= \"{}\" applies to reference = \"quasi-sphere\" | \"quasi-sphere-c0\" only",
+                        spelling(&v)
                     ),
                 });
             }
         }
-        if let Some(v) = m.vesicle_mesh.as_deref() {
+        if let Some(v) = m.vesicle_mesh {
             if mkind != ModelKind::Vesicle {
                 return Err(SceneError::Inconsistent {
                     key: "model.vesicle_mesh".into(),
                     message: "applies to kind = \"vesicle\" only".into(),
                 });
             }
-            model.vesicle_mesh = match v {
-                "normal" => VesicleMesh::Normal,
-                "material" => VesicleMesh::Material,
-                other => {
-                    return Err(out_of_range(
-                        "model.vesicle_mesh",
-                        format!("\"{other}\""),
-                        "\"normal\" | \"material\"",
-                    ))
-                }
-            };
+            model.vesicle_mesh = v;
         }
         if let Some(k) = m.area_relaxation {
             model.area_relaxation = finite("model.area_relaxation", k, 0.0, 1e6, false)?;
@@ -475,7 +644,7 @@ impl Scene {
                     key: "model".into(),
                     message: format!(
                         "kind = \"{}\" is a double-layer model: put material keys in [model.bilayer] or [model.cytoskeleton] (only friction may stay in [model])",
-                        m.kind
+                        spelling(&m.kind)
                     ),
                 });
             }
@@ -532,7 +701,7 @@ impl Scene {
                         key: name.into(),
                         message: format!(
                             "kind = \"{}\" has one layer: put its keys in [model]",
-                            m.kind
+                            spelling(&m.kind)
                         ),
                     });
                 }
@@ -561,7 +730,8 @@ impl Scene {
             true,
         )?;
         model.viscosity_ratio = lambda;
-        let rate = |name: &str| -> Result<f64, SceneError> {
+        let rate = || -> Result<f64, SceneError> {
+            let name = spelling(&f.kind);
             match f.rate {
                 Some(r) => finite("flow.rate", r, -1e3, 1e3, false),
                 None => Err(SceneError::Inconsistent {
@@ -572,9 +742,9 @@ impl Scene {
                 }),
             }
         };
-        let faxis = parse_axis("flow.axis", f.axis.as_deref().unwrap_or("z"))?;
-        let flow = match f.kind.as_str() {
-            "none" => {
+        let faxis = f.axis.unwrap_or(Axis::Z);
+        let flow = match f.kind {
+            FlowName::None => {
                 if let Some(r) = f.rate {
                     return Err(SceneError::Inconsistent {
                         key: "flow.rate".into(),
@@ -583,32 +753,23 @@ impl Scene {
                 }
                 BackgroundFlow::None
             }
-            "shear" => {
+            FlowName::Shear => {
                 if f.axis.is_some() {
                     return Err(SceneError::Inconsistent {
                         key: "flow.axis".into(),
                         message: "shear is fixed as u = (rate y, 0, 0); axis applies to extensional flows".into(),
                     });
                 }
-                BackgroundFlow::Shear {
-                    rate: rate("shear")?,
-                }
+                BackgroundFlow::Shear { rate: rate()? }
             }
-            "planar-extension" => BackgroundFlow::PlanarExtension {
-                rate: rate("planar-extension")?,
+            FlowName::PlanarExtension => BackgroundFlow::PlanarExtension {
+                rate: rate()?,
                 axis: faxis,
             },
-            "axisymmetric-extension" => BackgroundFlow::AxisymmetricExtension {
-                rate: rate("axisymmetric-extension")?,
+            FlowName::AxisymmetricExtension => BackgroundFlow::AxisymmetricExtension {
+                rate: rate()?,
                 axis: faxis,
             },
-            other => {
-                return Err(out_of_range(
-                    "flow.kind",
-                    format!("\"{other}\""),
-                    "\"shear\" | \"planar-extension\" | \"axisymmetric-extension\" | \"none\"",
-                ))
-            }
         };
         // [time]
         let t = &self.time;
@@ -646,18 +807,7 @@ impl Scene {
                 None => d.max_area_drift,
             },
             max_steps: d.max_steps,
-            scheme: match t.scheme.as_deref() {
-                None => d.scheme,
-                Some("explicit") => Scheme::Explicit,
-                Some("linearly-implicit") => Scheme::LinearlyImplicit,
-                Some(other) => {
-                    return Err(out_of_range(
-                        "time.scheme",
-                        format!("\"{other}\""),
-                        "\"explicit\" | \"linearly-implicit\"",
-                    ))
-                }
-            },
+            scheme: t.scheme.unwrap_or(d.scheme),
             jacobian_every: d.jacobian_every,
         };
         if let Some(n) = t.jacobian_every {
@@ -702,6 +852,7 @@ impl Scene {
         if !(0..=3).contains(&refine) {
             return Err(out_of_range("output.refine", refine, "0..=3"));
         }
+        let numerics = self.numerics.resolve()?;
         model.validate()?;
         Ok(Resolved {
             shape,
@@ -712,7 +863,157 @@ impl Scene {
             every,
             snapshots,
             refine: refine as usize,
+            numerics,
             notes,
         })
     }
 }
+
+impl NumericsSection {
+    /// The numerics with every default filled in and every value checked (keys
+    /// `numerics.*`, table in [`NumericsSection`]).
+    pub fn resolve(&self) -> Result<Numerics, SceneError> {
+        let n = self;
+        let key = |k: &str| format!("numerics.{k}");
+        let degree = |k: &str, v: Option<i64>, dflt: usize| {
+            count(&key(k), v, dflt, MIN_TRIANGLE_DEGREE, MAX_TRIANGLE_DEGREE)
+        };
+        let tolerance = |k: &str, v: Option<f64>, dflt: f64| match v {
+            Some(v) => finite(&key(k), v, 0.0, 0.1, true),
+            None => Ok(dflt),
+        };
+        let d = Numerics::default();
+        let membrane = MechanicsParams {
+            quadrature: QuadratureParams {
+                degree: degree(
+                    "membrane_quadrature_degree",
+                    n.membrane_quadrature_degree,
+                    d.membrane.quadrature.degree,
+                )?,
+                irregular_depth: count(
+                    &key("membrane_irregular_depth"),
+                    n.membrane_irregular_depth,
+                    d.membrane.quadrature.irregular_depth,
+                    0,
+                    16,
+                )?,
+            },
+        };
+        let measures = QuadratureParams {
+            degree: degree(
+                "measures_quadrature_degree",
+                n.measures_quadrature_degree,
+                d.measures.degree,
+            )?,
+            irregular_depth: count(
+                &key("measures_irregular_depth"),
+                n.measures_irregular_depth,
+                d.measures.irregular_depth,
+                0,
+                16,
+            )?,
+        };
+        let q = d.stokes.quadrature;
+        let quadrature = StokesQuadParams {
+            far_degree: degree("stokes_far_degree", n.stokes_far_degree, q.far_degree)?,
+            near_degree: degree("stokes_near_degree", n.stokes_near_degree, q.near_degree)?,
+            near_splits: count(
+                &key("stokes_near_splits"),
+                n.stokes_near_splits,
+                q.near_splits,
+                0,
+                5,
+            )?,
+            near_factor: match n.stokes_near_factor {
+                Some(v) => finite(&key("stokes_near_factor"), v, 0.0, 100.0, true)?,
+                None => q.near_factor,
+            },
+            singular_depth: count(
+                &key("stokes_singular_depth"),
+                n.stokes_singular_depth,
+                q.singular_depth,
+                0,
+                12,
+            )?,
+            singular_degree: degree(
+                "stokes_singular_degree",
+                n.stokes_singular_degree,
+                q.singular_degree,
+            )?,
+            duffy_order: count(
+                &key("stokes_duffy_order"),
+                n.stokes_duffy_order,
+                q.duffy_order,
+                1,
+                20,
+            )?,
+            ..q
+        };
+        let solve = match n.solve {
+            Some(SolveName::Gmres) => {
+                let g = STOKES_GMRES;
+                SolveMethod::Gmres {
+                    rel_tol: tolerance("stokes_tolerance", n.stokes_tolerance, g.rel_tol)?,
+                    restart: g.restart,
+                    max_iterations: count(
+                        &key("stokes_max_iterations"),
+                        n.stokes_max_iterations,
+                        g.max_iterations,
+                        1,
+                        1_000_000,
+                    )?,
+                }
+            }
+            Some(SolveName::Lu) | None => {
+                let given = [
+                    (
+                        "stokes_tolerance",
+                        n.stokes_tolerance.map(|v| format!("{v:?}")),
+                    ),
+                    (
+                        "stokes_max_iterations",
+                        n.stokes_max_iterations.map(|v| v.to_string()),
+                    ),
+                ];
+                for (k, v) in given {
+                    if let Some(v) = v {
+                        return Err(SceneError::Inconsistent {
+                            key: key(k),
+                            message: format!("= {v} applies to solve = \"gmres\" only"),
+                        });
+                    }
+                }
+                d.stokes.solve
+            }
+        };
+        let t = d.tension;
+        let tension = TensionParams {
+            gmres: GmresParams {
+                rel_tol: tolerance("tension_tolerance", n.tension_tolerance, t.gmres.rel_tol)?,
+                max_iterations: count(
+                    &key("tension_max_iterations"),
+                    n.tension_max_iterations,
+                    t.gmres.max_iterations,
+                    1,
+                    1_000_000,
+                )?,
+                ..t.gmres
+            },
+            ..t
+        };
+        Ok(Numerics {
+            membrane,
+            stokes: StokesParams { quadrature, solve },
+            tension,
+            measures,
+        })
+    }
+}
+
+/// GMRES of the velocity solve with `solve = "gmres"` when its keys are not given (those of
+/// `rbcflow bench stokes`): relative residual 1e-10, restart 100, at most 1000 iterations.
+pub const STOKES_GMRES: GmresParams = GmresParams {
+    rel_tol: 1e-10,
+    restart: 100,
+    max_iterations: 1000,
+};

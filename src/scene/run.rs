@@ -13,7 +13,7 @@ use super::{cache, Resolved, SceneError};
 use crate::io::vtu::{write_vtu, TriangleSurface};
 use crate::measures::Measures;
 use crate::membrane::incompressibility::nodal_areas;
-use crate::membrane::{MechanicsParams, MembraneQuadrature};
+use crate::membrane::MembraneQuadrature;
 use crate::mesh::Point;
 use crate::model::reference::relax;
 use crate::model::{Evaluation, Model, State};
@@ -24,9 +24,8 @@ use crate::observe::{
 };
 use crate::sample::sample;
 use crate::sim::{integrate, integrate_resumed, Checkpoint, Resume, StepStats};
-use crate::stokes::StokesParams;
 use crate::surface::LoopSurface;
-use crate::tabulate::{QuadratureParams, Tabulation};
+use crate::tabulate::Tabulation;
 
 /// What a finished (or failed) run reports.
 #[derive(Clone, Debug, Serialize)]
@@ -135,9 +134,9 @@ pub struct Prepared {
     pub tracked: TrackedAxis,
 }
 
-/// Builds the shape, the model and the observer of `scene`. The only I/O: a quasi-sphere
-/// reference is taken from the cache in [`cache::cache_dir`] or relaxed and stored there
-/// ([`cache::load_or_relax`]; logged on stderr).
+/// Builds the shape, the model (with the numerics of `scene`) and the observer of `scene`.
+/// The only I/O: a quasi-sphere reference is taken from the cache in [`cache::cache_dir`]
+/// or relaxed and stored there ([`cache::load_or_relax`]; logged on stderr).
 pub fn prepare(scene: &Resolved) -> Result<Prepared, SceneError> {
     let shape = scene
         .shape
@@ -145,25 +144,27 @@ pub fn prepare(scene: &Resolved) -> Result<Prepared, SceneError> {
         .map_err(crate::model::ModelError::from)?;
     let precomputed = match scene.model.quasi_sphere_params() {
         Some(params) => {
-            let key = cache::CacheKey::new(&scene.shape, &shape.control, &params);
+            let membrane = scene.numerics.membrane;
+            let key =
+                cache::CacheKey::new(&scene.shape, &shape.control, &params).with_membrane(membrane);
             let (q, _) = cache::load_or_relax(&cache::cache_dir(), &key, || {
-                let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default())?;
+                let quad = MembraneQuadrature::new(&shape.surface, membrane)?;
                 relax(&quad, &shape.control, &params)
             })?;
             Some(q)
         }
         None => None,
     };
-    let model = Model::with_reference(
+    let model = Model::with_numerics(
         scene.model,
         scene.flow,
         &shape.surface,
         &scene.shape,
         &shape.control,
-        StokesParams::default(),
+        scene.numerics.model(),
         precomputed,
     )?;
-    let tab = Tabulation::new(&shape.surface, QuadratureParams::default())
+    let tab = Tabulation::new(&shape.surface, scene.numerics.measures)
         .map_err(|e| SceneError::Model(crate::model::ModelError::Membrane(e.into())))?;
     let m0 = Measures::compute(&tab, &shape.control);
     let tracked = TrackedAxis::for_shape(&m0.second_moment);
