@@ -11,7 +11,7 @@
 //! source of the flow.
 //!
 //! The key ([`CaseDef::key`]) is the SHA-256 of the JSON of the resolved scene (every
-//! value, defaults filled in), the numerical parameters and [`PHYSICS_VERSION`]; its
+//! value, defaults filled in, the `[numerics]` included) and [`PHYSICS_VERSION`]; its
 //! first 20 hex digits name the cache entry, and the full text is stored and compared on
 //! load. Two studies that run the same scene share one entry.
 
@@ -207,17 +207,12 @@ pub fn resolve_study(p: &Pipeline, profile: &str, study_name: &str) -> Result<Ve
     Ok(out)
 }
 
-/// What determines a result: the resolved scene, the numerical parameters the scene does
-/// not carry, and the physics version.
+/// What determines a result: the resolved scene (with its numerics, `Resolved::numerics`)
+/// and the physics version.
 fn key_text(resolved: &Resolved) -> String {
     let doc = serde_json::json!({
         "physics_version": PHYSICS_VERSION,
         "scene": resolved,
-        "numerics": {
-            "stokes": crate::stokes::StokesParams::default(),
-            "mechanics": crate::membrane::MechanicsParams::default(),
-            "tabulation": crate::tabulate::QuadratureParams::default(),
-        },
     });
     serde_json::to_string(&doc).expect("the key serialises")
 }

@@ -3,7 +3,8 @@
 //!
 //! No TOML text is assembled by hand: an override sets a value in the
 //! [`toml::Table`] at a dot-separated path, creating the intermediate tables, and the
-//! result goes through the same serde parsing as a file ([`Scene::from_table`]), so an
+//! result goes through the same serde parsing as a file ([`Scene::from_table`], which is
+//! [`Scene::from_toml_value`]), so an
 //! override of a key the scene format does not have is rejected by
 //! `deny_unknown_fields`, naming it.
 
@@ -64,11 +65,10 @@ fn split(path: &str) -> Result<Vec<&str>, SceneError> {
 }
 
 impl Scene {
-    /// Parses a scene held as a TOML table (unknown keys are rejected, as from a file).
+    /// Parses a scene held as a TOML table (unknown keys are rejected, as from a file; the
+    /// error names the key path).
     pub fn from_table(table: toml::Table) -> Result<Self, SceneError> {
-        toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| SceneError::Parse(e.to_string().trim().to_string()))
+        Scene::from_toml_value(toml::Value::Table(table))
     }
 }
 
