@@ -136,11 +136,15 @@ fn text(o: &Output) -> String {
     format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
-fn png_size(path: &Path) -> (u32, u32) {
-    let b = std::fs::read(path).unwrap();
-    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{} is not a PNG", path.display());
-    let be = |k: usize| u32::from_be_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
-    (be(16), be(20))
+/// Width, height and the RGB pixels of a PNG.
+fn png_pixels(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
+    let bytes = std::fs::read(path).unwrap();
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
+    buf.truncate(info.buffer_size());
+    (info.width, info.height, buf.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
 
 #[test]
@@ -165,8 +169,15 @@ fn run_then_cached_rerun_figures_and_checks() {
         assert!(e.join("complete.json").exists() && e.join("scene.toml").exists());
     }
     let figs = env.dir.join("figures/ci");
-    let (w, h) = png_size(&figs.join("fig99.png"));
-    assert!(w > 100 && h > 100, "{w} x {h}");
+    // One panel: 480 x 360 plus the title and note strips; the capsule's curve in the
+    // paper's blue, the capsule-capsule's in its green.
+    let (w, h, px) = png_pixels(&figs.join("fig99.png"));
+    assert_eq!(w, 480, "{w} x {h}");
+    assert!(h > 360, "{w} x {h}");
+    for (name, c) in [("capsule blue", [0u8, 0, 255]), ("capsule-capsule green", [65, 171, 93])] {
+        let n = px.iter().filter(|p| **p == c).count();
+        assert!(n > 100, "{name}: {n} pixels");
+    }
     let svg = std::fs::read_to_string(figs.join("fig99.svg")).unwrap();
     assert!(svg.trim_start().starts_with("<svg") || svg.trim_start().starts_with("<?xml"));
     assert!(svg.trim_end().ends_with("</svg>"));
