@@ -1064,3 +1064,109 @@ fn linearization_includes_the_tension_projection() {
     );
     assert!(worst < 1e-5, "{worst:e}");
 }
+
+/// The stretching case of the sliding tests: a level-1 discocyte (axis y) with the
+/// `[model]` section `model`, in axisymmetric extension along z at rate 0.646, lambda =
+/// 0.4 (the paper's extension study), linearly implicit, to `end`, sampled every 0.1.
+fn extension_scene(model: &str, end: f64) -> rbcflow::scene::Resolved {
+    let text = format!(
+        r#"
+[shape]
+kind = "biconcave"
+axis = "y"
+level = 1
+[model]
+{model}
+[flow]
+kind = "axisymmetric-extension"
+rate = 0.646
+viscosity_ratio = 0.4
+axis = "z"
+[time]
+end = {end}
+scheme = "linearly-implicit"
+[output]
+every = 0.1
+"#
+    );
+    Scene::from_toml(&text).unwrap().resolve().unwrap()
+}
+
+/// The mesh moves with the bilayer's normal velocity (`src/membrane/sliding.rs`): in one
+/// evaluation of a stretched state (level 1 discocyte, cytoskeleton referenced to the
+/// sphere, extension flow) the mesh velocity and the bilayer velocity have the same weak
+/// normal component `int N_k n.v dS` for every k, and the mesh velocity changes the area at
+/// the bilayer's rate `sum_j (D v)_j = 0`, both to the 1e-13 of the projection's Schur
+/// solve. Checked for the vesicle-capsule with fast sliding (C_f* = 1) and for the pure
+/// vesicle, whose nodes move with the normal part of the lipid velocity only (measured
+/// 1.7e-14 and 2.2e-15, area rates below 3e-16 S per t*). With the plain L2 projection of
+/// `(I - n n) f` (and of `(I - n n) v` for the vesicle) used before:
+/// `|C (v_mesh - v_BL)| / |C v_BL|` = 7.9e-2 and 4.4e-2, mesh area rates -2.7e-2 S and
+/// 6.2e-4 S per t* against the bilayer's 3e-16.
+#[test]
+fn mesh_moves_with_the_bilayer_normal_velocity() {
+    use rbcflow::membrane::{Divergence, MassMatrix, Sliding};
+    for model in [
+        "kind = \"vesicle-capsule\"\nreference = \"sphere\"\nfriction = 1.0",
+        "kind = \"vesicle\"",
+    ] {
+        let scene = extension_scene(model, 0.1);
+        let p = rbcflow::scene::prepare(&scene).unwrap();
+        let x = &p.shape.control;
+        let ev = p.model.evaluate(&p.model.initial_state(x)).unwrap();
+        let quad = p.model.quadrature().clone();
+        let mass = std::sync::Arc::new(MassMatrix::new(&quad, x).unwrap());
+        let sliding = Sliding::new(quad.clone(), x, mass).unwrap();
+        let div = Divergence::new(&quad, x).unwrap();
+        let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        let (vm, vb) = (&ev.mesh_velocity, &ev.bilayer_velocity);
+        let diff: Vec<Point> = vm.iter().zip(vb).map(|(a, b)| a - b).collect();
+        let c_diff = norm(&sliding.weak_normal_component(&diff).unwrap());
+        let c_bl = norm(&sliding.weak_normal_component(vb).unwrap());
+        let area: f64 = div.nodal_areas().iter().sum();
+        let mesh_rate: f64 = div.apply(vm).iter().sum();
+        let bl_rate: f64 = div.apply(vb).iter().sum();
+        let vmax = vb.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let dmax = diff.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        println!(
+            "{}: max |v_mesh - v_BL| / max |v_BL| = {:.2e}, |C (v_mesh - v_BL)| / |C v_BL| = {:.1e}, area rate / S: mesh {:.1e}, bilayer {:.1e}",
+            model.lines().next().unwrap(),
+            dmax / vmax,
+            c_diff / c_bl,
+            mesh_rate / area,
+            bl_rate / area
+        );
+        assert!(dmax > 1e-2 * vmax, "the case should slide: {dmax:e}");
+        assert!(c_diff <= 1e-12 * c_bl, "{c_diff:e} vs {c_bl:e}");
+        assert!(mesh_rate.abs() <= 1e-12 * area * vmax, "{mesh_rate:e}");
+    }
+}
+
+/// An incompressible bilayer keeps its area under fast sliding: the vesicle-capsule (cytoskeleton
+/// referenced to the initial discocyte, C_f* = 1) stretched in the extension flow of
+/// `extension_scene` over t* = 1 at level 1. Before the sliding velocity was made discretely
+/// tangential the mesh, which moves with `v_SC = v_BL + w`, lost area through the normal
+/// part of `w`: `|A/A0 - 1|` = 4.4e-4 at t* = 0.4 and 7.5e-3 at t* = 1 (6e-6 at the Table 1
+/// friction). Now the drift is the time-stepping error only (measured 4.6e-6); bound 1e-4.
+#[test]
+fn incompressible_bilayer_keeps_its_area_under_fast_sliding() {
+    let scene = extension_scene(
+        "kind = \"vesicle-capsule\"\nreference = \"initial\"\nfriction = 1.0",
+        1.0,
+    );
+    let s = rbcflow::scene::simulate(&scene, &mut |_| {}).unwrap();
+    let last = s.samples.last().unwrap();
+    let worst = s
+        .samples
+        .iter()
+        .map(|o| o.area_drift.abs())
+        .fold(0.0, f64::max);
+    let slide = s.samples.iter().map(|o| o.max_sliding).fold(0.0, f64::max);
+    println!(
+        "vesicle-capsule, C_f* = 1, level 1, extension 0.646 to t* = {}: max |A/A0 - 1| = {worst:.2e}, V/V0 - 1 = {:.2e}, zmax = {:.4}, max sliding speed {slide:.2}, {} steps (+{} rejected)",
+        last.t, last.volume_drift, last.zmax, s.steps.accepted, s.steps.rejected
+    );
+    assert!((last.t - 1.0).abs() < 1e-9);
+    assert!(slide > 0.3, "the case should slide fast: {slide:e}");
+    assert!(worst < 1e-4, "area drift {worst:e}");
+}

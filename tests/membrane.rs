@@ -775,14 +775,21 @@ fn norm(x: &[f64]) -> f64 {
 /// Sliding. With C_f = +inf the cytoskeleton velocity is the bilayer velocity bit for bit;
 /// with C_f = 1e12 the difference is exactly the O(1/C_f) sliding term (w(C_f) = w(1)/C_f
 /// to rounding), i.e. v_SC equals v_BL up to 1e-12 relative, the size of that term. The
-/// sliding velocity is tangential: its normal part is a discretisation error of the L2
-/// projection, measured on a smoothly deformed discocyte as `||w.n|| / ||w||` = 5.7e-2,
-/// 1.1e-2, 6.3e-4 at levels 2, 3, 4 (while the force density itself has a normal fraction
-/// 0.4); bounds 0.08 / 0.02 and a factor >= 3 per level. And the sign: sliding alone
-/// (bilayer at rest) lowers the cytoskeleton's elastic energy.
+/// sliding velocity is discretely tangential (`src/membrane/sliding.rs`): its weak normal
+/// component `int N_k n.w dS` vanishes for every k, and so does its area rate
+/// `sum_j (D w)_j` (D of the incompressibility constraint), both to the Schur solve's
+/// 1e-13 (measured 2e-13 and 1e-17 relative; the plain L2 projection used before gave
+/// 6e-3 and 1.4e-3 at level 2). Pointwise its normal part is a discretisation error,
+/// measured on a smoothly deformed discocyte as `||w.n|| / ||w||` = 6.0e-2, 1.15e-2 at
+/// levels 2, 3 (the force density itself has a normal fraction 0.4); bounds 0.08 / 0.02 and
+/// a factor >= 3 per level; its L2 distance to the pointwise `(I - n n) f` is 7.5e-2,
+/// 1.4e-2 (plain projection 6.1e-2, 1.2e-2). And the sign: sliding alone (bilayer at rest)
+/// lowers the cytoskeleton's elastic energy, exactly at the discrete rate
+/// `F.w = C_f w^T M w`.
 #[test]
 fn sliding_limits_and_tangentiality() {
     let mut fractions = Vec::new();
+    let mut distances = Vec::new();
     for level in [2, 3] {
         let (shape, quad) = build(ShapeKind::Biconcave, level);
         // A smooth in-plane-and-normal deformation of the discocyte (a random control-point
@@ -845,9 +852,28 @@ fn sliding_limits_and_tangentiality() {
             power > 0.0,
             "sliding increases the cytoskeleton energy: F.w = {power:e}"
         );
+        let mw: f64 = mass.apply(&w1).iter().zip(&w1).map(|(a, b)| a.dot(b)).sum();
+        assert!((power - mw).abs() <= 1e-12 * power, "F.w = {power:e}, w.Mw = {mw:e}");
+        // Discretely tangential: weak normal component and area rate (through D).
+        let cw = norm(&sliding.weak_normal_component(&w1).unwrap());
+        let cq = norm(&sliding.weak_normal_component(&q).unwrap());
+        let div = Divergence::new(&quad, &cur).unwrap();
+        let area_rate: f64 = div.apply(&w1).iter().sum();
+        let g = div.apply_transpose(&vec![1.0; cur.len()]);
+        let area_scale = field_norm(&g) * field_norm(&w1);
+        let dist = tangential_distance(&quad, &cur, &q, &w1);
         let frac_w = sliding.normal_fraction(&w1).unwrap();
         let frac_q = sliding.normal_fraction(&q).unwrap();
+        println!(
+            "   |C w|/|C q| = {:.1e}, sum_j (D w)_j / (|D^T 1| |w|) = {:.1e}, ||w - (I - nn) f|| / ||(I - nn) f|| = {dist:.2e}",
+            cw / cq,
+            area_rate.abs() / area_scale
+        );
         println!("   normal fraction: force density {frac_q:.2e}, sliding velocity {frac_w:.2e}");
+        assert!(cw <= 1e-12 * cq, "{cw:e} vs {cq:e}");
+        assert!(area_rate.abs() <= 1e-12 * area_scale, "{area_rate:e}");
+        assert!(dist < [0.1, 0.02][level - 2], "{dist:e}");
+        distances.push(dist);
         assert!(frac_w < [0.08, 0.02][level - 2], "{frac_w:e}");
         assert!(frac_q > 0.3);
         fractions.push(frac_w);
@@ -860,6 +886,32 @@ fn sliding_limits_and_tangentiality() {
         ));
     }
     assert!(fractions[1] < fractions[0] / 3.0, "{fractions:?}");
+    assert!(distances[1] < distances[0] / 3.0, "{distances:?}");
+}
+
+fn field_norm(x: &[Point]) -> f64 {
+    x.iter().map(|p| p.norm_squared()).sum::<f64>().sqrt()
+}
+
+/// `||w - (I - n n) f|| / ||(I - n n) f||` in L2 on the surface `ctrl`, for the Loop fields
+/// `f` and `w` (coefficients), with the pointwise normal of the surface.
+fn tangential_distance(quad: &MembraneQuadrature, ctrl: &[Point], f: &[Point], w: &[Point]) -> f64 {
+    let pts = quad.points(ctrl).unwrap();
+    let (mut num, mut den) = (0.0, 0.0);
+    for (e, row) in quad.tabulation().elements.iter().enumerate() {
+        for (k, q) in row.iter().enumerate() {
+            let (p, wj) = &pts[quad.offset(e) + k];
+            let n = p.normal();
+            let at = |c: &[Point]| -> Point {
+                q.basis.indices.iter().zip(&q.basis.value).map(|(&j, &v)| c[j] * v).sum()
+            };
+            let fq = at(f);
+            let pt = fq - n * n.dot(&fq);
+            num += wj * (at(w) - pt).norm_squared();
+            den += wj * pt.norm_squared();
+        }
+    }
+    (num / den).sqrt()
 }
 
 /// Reference map under a pure rigid sliding: the mesh (a sphere) is at rest and the bilayer

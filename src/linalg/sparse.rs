@@ -263,10 +263,39 @@ impl CsrMatrix {
             self.nrows,
             self.ncols
         );
+        self.position(i, j).map_or(0.0, |k| self.values[k])
+    }
+
+    /// Index into [`values`](Self::values) of the stored entry `(i, j)`, `None` if it is
+    /// not stored (binary search within row `i`; `i < nrows` is the caller's to ensure).
+    pub fn position(&self, i: usize, j: usize) -> Option<usize> {
         let range = self.row_ptr[i]..self.row_ptr[i + 1];
-        match self.col_idx[range.clone()].binary_search(&j) {
-            Ok(k) => self.values[range.start + k],
-            Err(_) => 0.0,
+        self.col_idx[range.clone()]
+            .binary_search(&j)
+            .ok()
+            .map(|k| range.start + k)
+    }
+
+    /// The matrix with this sparsity pattern and `values` in the order of
+    /// [`values`](Self::values).
+    ///
+    /// # Panics
+    ///
+    /// If `values.len() != nnz()`.
+    pub fn with_values(&self, values: Vec<f64>) -> Self {
+        assert_eq!(
+            values.len(),
+            self.nnz(),
+            "CsrMatrix::with_values: {} values for {} stored entries",
+            values.len(),
+            self.nnz()
+        );
+        CsrMatrix {
+            nrows: self.nrows,
+            ncols: self.ncols,
+            row_ptr: self.row_ptr.clone(),
+            col_idx: self.col_idx.clone(),
+            values,
         }
     }
 

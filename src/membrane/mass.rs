@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use super::{local_slots, MembraneError, MembraneQuadrature};
 use crate::linalg::{CsrMatrix, SparseCholesky};
 use crate::mesh::Point;
+use crate::surface::SurfacePoint;
 
 /// Assembled and factorised mass matrix of one geometry.
 #[derive(Clone, Debug)]
@@ -23,17 +24,17 @@ pub struct MassMatrix {
     factor: SparseCholesky,
 }
 
-/// Assembles `sum_q w_q J_q a(q) N_i N_j` over all quadrature points, with an optional
-/// per-point scalar weight `a` (flat order); `None` gives the mass matrix.
-pub(crate) fn weighted_mass(
+/// Dense blocks of `sum_q w_q J_q a_k(q) N_i N_j` per element, `K` weights at once
+/// (`[a_0, .., a_K-1] = weight(flat, point)`, flat order of `pts`): the element's control
+/// points and, row-major over their pairs, the `K` values.
+type ElementBlock<const K: usize> = (Vec<usize>, Vec<[f64; K]>);
+
+fn element_blocks<const K: usize>(
     quad: &MembraneQuadrature,
-    ctrl: &[Point],
-    weight: Option<&[f64]>,
-) -> Result<CsrMatrix, MembraneError> {
-    let pts = quad.points(ctrl)?;
-    let tab = quad.tabulation();
-    let n = quad.n_control();
-    let triplets: Vec<Vec<(usize, usize, f64)>> = tab
+    pts: &[(SurfacePoint, f64)],
+    weight: impl Fn(usize, &SurfacePoint) -> [f64; K] + Sync,
+) -> Vec<ElementBlock<K>> {
+    quad.tabulation()
         .elements
         .par_iter()
         .enumerate()
@@ -44,35 +45,75 @@ pub(crate) fn weighted_mass(
                 .map(|q| local_slots(&mut idx, &q.basis.indices))
                 .collect();
             let m = idx.len();
-            let mut dense = vec![0.0; m * m];
+            let mut dense = vec![[0.0; K]; m * m];
             for (k, (q, slots)) in row.iter().zip(&slots).enumerate() {
                 let flat = quad.offset(e) + k;
-                let wj = pts[flat].1 * weight.map_or(1.0, |a| a[flat]);
+                let (p, wj) = &pts[flat];
+                let a = weight(flat, p);
                 let b = &q.basis;
                 for (r, &sr) in slots.iter().enumerate() {
                     let vr = wj * b.value[r];
                     for (c, &sc) in slots.iter().enumerate() {
-                        dense[sr * m + sc] += vr * b.value[c];
+                        let v = vr * b.value[c];
+                        for (cell, ak) in dense[sr * m + sc].iter_mut().zip(&a) {
+                            *cell += v * ak;
+                        }
                     }
                 }
             }
-            let mut local = Vec::with_capacity(m * m);
-            for r in 0..m {
-                for c in 0..m {
-                    local.push((idx[r], idx[c], dense[r * m + c]));
-                }
-            }
-            local
+            (idx, dense)
+        })
+        .collect()
+}
+
+/// The mass matrix `M_ij = sum_q w_q J_q N_i N_j` (every pair of control points sharing an
+/// element stored, even where the sum is zero: the pattern of [`weighted_masses`]).
+fn assemble_mass(quad: &MembraneQuadrature, ctrl: &[Point]) -> Result<CsrMatrix, MembraneError> {
+    let pts = quad.points(ctrl)?;
+    let all: Vec<(usize, usize, f64)> = element_blocks(quad, &pts, |_, _| [1.0])
+        .into_iter()
+        .flat_map(|(idx, dense)| {
+            let m = idx.len();
+            (0..m * m).map(move |rc| (idx[rc / m], idx[rc % m], dense[rc][0]))
         })
         .collect();
-    let all: Vec<(usize, usize, f64)> = triplets.into_iter().flatten().collect();
-    Ok(CsrMatrix::from_triplets(n, n, &all))
+    Ok(CsrMatrix::from_triplets(quad.n_control(), quad.n_control(), &all))
+}
+
+/// `K` weighted mass matrices `sum_q w_q J_q a_k(q) N_i N_j` (`[a_0, .., a_K-1] =
+/// weight(flat, point)`) on the sparsity pattern of the mass matrix `pattern` of the same
+/// surface, in one pass over the quadrature points (element contributions summed in
+/// element order, as in the mass matrix). Used for the weak normal operator of
+/// [`super::sliding`] (weights: the components of the normal).
+pub(crate) fn weighted_masses<const K: usize>(
+    quad: &MembraneQuadrature,
+    ctrl: &[Point],
+    pattern: &CsrMatrix,
+    weight: impl Fn(usize, &SurfacePoint) -> [f64; K] + Sync,
+) -> Result<[CsrMatrix; K], MembraneError> {
+    let pts = quad.points(ctrl)?;
+    let mut values = vec![vec![0.0; pattern.nnz()]; K];
+    for (idx, dense) in element_blocks(quad, &pts, weight) {
+        let m = idx.len();
+        for (rc, cell) in dense.iter().enumerate() {
+            let pos = pattern
+                .position(idx[rc / m], idx[rc % m])
+                .expect("pairs of control points sharing an element are in the mass pattern");
+            for (v, c) in values.iter_mut().zip(cell) {
+                v[pos] += c;
+            }
+        }
+    }
+    let mut values = values.into_iter();
+    Ok(std::array::from_fn(|_| {
+        pattern.with_values(values.next().expect("K value arrays"))
+    }))
 }
 
 impl MassMatrix {
     /// Assembles and factorises `M` on the surface with control points `ctrl`.
     pub fn new(quad: &MembraneQuadrature, ctrl: &[Point]) -> Result<Self, MembraneError> {
-        let matrix = weighted_mass(quad, ctrl, None)?;
+        let matrix = assemble_mass(quad, ctrl)?;
         // Exact symmetry: average with the transpose (assembly rounding differs by ulps).
         let t = matrix.transpose();
         let sym: Vec<(usize, usize, f64)> = (0..matrix.nrows())

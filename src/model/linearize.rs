@@ -11,7 +11,8 @@
 //! What `J` leaves out, deliberately: the change of the mobility and of the mass matrix
 //! with the geometry (`dG/dX q`, `dM^-1/dX F`), the background-flow gradient, the tension
 //! projection of incompressible bilayers, the sliding term (`1/C_f*`, not stiff for the
-//! paper's friction) and the reference-map rows of the capsule-capsule state (`J` acts on
+//! paper's friction; stiff at `C_f* ~ 1`, docs/design.md "Sliding keeps the bilayer area")
+//! and the reference-map rows of the capsule-capsule state (`J` acts on
 //! the positions only). The stiffness of the membrane is in `H`; the rest varies on the
 //! flow time scale. The scheme is of order 2 for any `J`, so these omissions cost stability
 //! margin only, and the error control sees them.

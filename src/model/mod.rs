@@ -5,7 +5,8 @@
 //! f_RBC = f_BL + f_SC                      (force density ON the fluid, f = -dW/dx)
 //! v_BL  = P( v_inf + G f_RBC )             (P: surface-incompressibility projection,
 //!                                           vesicle bilayers only; identity otherwise)
-//! v_SC  = v_BL + (1/C_f*) (I - n n) f_SC   (sliding, L2-projected; double layers only)
+//! v_SC  = v_BL + (1/C_f*) (I - n n) f_SC   (sliding, projected onto the discrete tangential
+//!                                           fields; double layers only)
 //! dX/dt = v_SC                             (the mesh is the cytoskeleton)
 //! ```
 //!
@@ -25,9 +26,12 @@
 //!
 //! Mesh motion: the mesh follows `v_SC` exactly in the double-layer models and `v` in the
 //! capsule. A pure vesicle carries no surface state; by default its nodes move with the
-//! normal part of the lipid velocity only, `v_mesh = v - M^-1 T v` (the L2 projection of
-//! `(I - n n) v` removed; [`VesicleMesh`]), so that tank-treading does not shear the mesh.
-//! The tangential part changes neither the shape nor the total area.
+//! normal part of the lipid velocity only, `v_mesh = v - Pi v` (`Pi` the L2 projection onto
+//! the discrete tangential fields, [`Sliding::tangential_part`]; [`VesicleMesh`]), so that
+//! tank-treading does not shear the mesh. The part removed changes neither the weak normal
+//! velocity nor the total area (`src/membrane/sliding.rs`): in both the double layers and
+//! the vesicle the mesh moves with the bilayer's normal velocity, and the area rate of the
+//! mesh is the `sum_j (D v_BL)_j = 0` of the tension solve.
 //!
 //! Capsule-capsule: the bilayer's stress-free state is carried by its reference map
 //! `R(xi, t)` (a Loop field on the mesh, [`crate::membrane::ReferenceMap`]), advected with
@@ -773,7 +777,7 @@ impl Model {
             && self.params.vesicle_mesh == VesicleMesh::Normal
         {
             let s = sliding_op.as_ref().expect("built above");
-            let vt = s.tangential_projection(&v_bl)?;
+            let vt = s.tangential_part(&v_bl)?;
             v_bl.iter().zip(&vt).map(|(v, t)| v - t).collect()
         } else {
             v_sc.clone()
