@@ -24,8 +24,9 @@ use crate::scene::overrides::{set_path, unset_path};
 use crate::scene::{Resolved, Scene};
 
 /// Bumped whenever a change of the code changes results (cache entries of another version
-/// are not used). History: 1, the first pipeline.
-pub const PHYSICS_VERSION: &str = "1";
+/// are not used). History: 1, the first pipeline; 2, the sliding velocity and the vesicle
+/// mesh motion projected onto the discrete tangential fields (the bilayer keeps its area).
+pub const PHYSICS_VERSION: &str = "2";
 
 /// A case ready to run.
 #[derive(Clone, Debug, Serialize)]
