@@ -136,7 +136,7 @@ pub fn resolve_study(p: &Pipeline, profile: &str, study_name: &str) -> Result<Ve
     let study = p.study(study_name)?;
     let prof = p.profile(profile)?;
     let pstudy = prof.study.get(study_name).cloned().unwrap_or_default();
-    let selected = |n: &str| pstudy.cases.as_ref().is_none_or(|c| c.iter().any(|x| x == n));
+    let selected = |n: &str| pstudy.cases.as_ref().map_or(true, |c| c.iter().any(|x| x == n));
     let skey = format!("studies.{study_name}");
     for k in POINT_KEYS {
         let (sec, name) = k.split_once('.').expect("dotted");

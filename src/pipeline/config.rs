@@ -518,7 +518,7 @@ impl Pipeline {
                 if p.kind == PanelKind::Sweep {
                     for q in [p.x.as_deref().unwrap_or(""), p.y.as_str()] {
                         if !QUANTITIES.iter().any(|(n, _)| *n == q) {
-                            return Err(self.err(format!("{pk}"), format!("sweep axis {q:?} is not a measured quantity")));
+                            return Err(self.err(pk.clone(), format!("sweep axis {q:?} is not a measured quantity")));
                         }
                     }
                 }

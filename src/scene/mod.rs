@@ -19,7 +19,7 @@ pub mod cache;
 pub mod overrides;
 mod run;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use run::{
     output_times, prepare, resume, run, simulate, Prepared, Progress, RunSummary, Simulated,

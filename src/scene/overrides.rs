@@ -77,21 +77,7 @@ mod tests {
     use super::*;
 
     fn base() -> toml::Table {
-        toml::from_str(
-            r#"
-            [shape]
-            kind = "sphere"
-            level = 1
-            [model]
-            kind = "capsule"
-            [flow]
-            kind = "shear"
-            rate = 0.1
-            [time]
-            end = 1.0
-            "#,
-        )
-        .unwrap()
+        toml::from_str(crate::scene::tests::BASE).unwrap()
     }
 
     #[test]

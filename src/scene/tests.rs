@@ -3,7 +3,8 @@
 use super::*;
 use crate::membrane::incompressibility::NullMode;
 
-const BASE: &str = r#"
+/// A minimal valid scene (also the base of the override tests, `scene::overrides`).
+pub(super) const BASE: &str = r#"
 [shape]
 kind = "biconcave"
 axis = "y"
