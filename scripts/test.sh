@@ -28,5 +28,5 @@ cargo test --release "$@"
 
 echo "==> [3/3] rbcflow run --profile ci"
 start=$(date +%s)
-cargo run --release --quiet -- run --profile ci
+cargo run --release --quiet -- run --profile ci --jobs 2
 echo "    ci profile: $(( $(date +%s) - start )) s"

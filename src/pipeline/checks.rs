@@ -1,8 +1,9 @@
 //! Evaluating the paper's conclusions on the measured quantities.
 //!
 //! A check's verdict is `holds` (its expression is true), `differs` (false) or
-//! `not-evaluated` (a case it needs is missing or failed to produce the quantity: a NaN
-//! or a missing value makes no verdict). A check that is not meaningful at the profile is
+//! `not-evaluated` (a case it needs is missing or failed to produce the quantity: a NaN,
+//! a missing value, a failed run or an `undetermined` regime, i.e. a run too short to
+//! classify, makes no verdict). A check that is not meaningful at the profile is
 //! `skipped`. A check passes when its verdict equals its expectation; `rbcflow run` and
 //! `rbcflow check` exit with 1 when a check expected to hold does not. A check expected
 //! to differ that now holds is reported as such (exit 0): its expectation should be
@@ -87,7 +88,10 @@ pub fn evaluate(
     for r in expr.refs() {
         match lookup(&r) {
             Ok(v) => {
-                if matches!(v, Value::Num(x) if x.is_nan()) || v == Value::Str("failed".into()) {
+                // No number, a failed run, or a run too short to classify: no verdict.
+                let none = matches!(&v, Value::Num(x) if x.is_nan())
+                    || matches!(&v, Value::Str(s) if s == "failed" || s == "undetermined");
+                if none {
                     missing.push(format!("{r} = {v}"));
                 }
                 row.measured.insert(r, v.to_string());
@@ -162,6 +166,10 @@ mod tests {
 
     #[test]
     fn missing_nan_and_skipped() {
+        let mut und = qs(1.0);
+        und.get_mut("a").unwrap().as_mut().unwrap().insert("regime", Value::Str("undetermined".into()));
+        let r = evaluate("s", "ci", &spec("a.regime == \"tumbling\"", Expectation::Differs), &und);
+        assert_eq!(r.verdict, "not-evaluated");
         let nan = evaluate("s", "ci", &spec("a.frequency < 1", Expectation::Holds), &qs(f64::NAN));
         assert_eq!(nan.verdict, "not-evaluated");
         assert!(nan.fails());
