@@ -157,6 +157,8 @@ pub struct FigureSpec {
     pub caption: String,
     /// Panels per row (default: all in one row).
     pub cols: Option<usize>,
+    /// Pixels of one panel cell, `[width, height]` (default 480 x 360).
+    pub panel_size: Option<[u32; 2]>,
     pub panels: Vec<PanelSpec>,
 }
 
@@ -193,6 +195,8 @@ pub struct PanelSpec {
     pub jeffery: bool,
     #[serde(default)]
     pub ref_lines: Vec<RefLineSpec>,
+    /// Draw the legend (default true; off when another panel has the same series).
+    pub legend: Option<bool>,
 }
 
 /// `series = [{ cases = "capsule" }, { cases = "vesicle_capsule_cf*", label = "VC" }]`.
@@ -498,6 +502,11 @@ impl Pipeline {
             let k = key(&format!("figures.{}", fig.id));
             if fig.panels.is_empty() {
                 return Err(self.err(k, "a figure needs at least one panel"));
+            }
+            if let Some([w, h]) = fig.panel_size {
+                if !(200..=2000).contains(&w) || !(150..=2000).contains(&h) {
+                    return Err(self.err(format!("{k}.panel_size"), format!("[{w}, {h}] (allowed: width 200..=2000, height 150..=2000)")));
+                }
             }
             for (i, p) in fig.panels.iter().enumerate() {
                 let pk = format!("{k}.panels[{i}]");

@@ -94,6 +94,7 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
     let cols = spec.cols.unwrap_or(spec.panels.len()).max(1);
     let rows = spec.panels.len().div_ceil(cols);
     let mut fig = Figure::new(rows, cols)
+        .panel_size(spec.panel_size.map_or(crate::plot::DEFAULT_PANEL_SIZE.0, |s| s[0]), spec.panel_size.map_or(crate::plot::DEFAULT_PANEL_SIZE.1, |s| s[1]))
         .title(spec.title.clone())
         .caption_note(format!("{} {}", spec.caption, d.note));
     for p in &spec.panels {
@@ -127,7 +128,7 @@ fn num(q: Option<&Value>) -> f64 {
 
 fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Panel, String> {
     let axis = |label: &str, log: bool| if log { Axis::log(label) } else { Axis::linear(label) };
-    let mut panel = Panel::new(axis(&p.x_label, p.x_log), axis(&p.y_label, p.y_log)).legend(true);
+    let mut panel = Panel::new(axis(&p.x_label, p.x_log), axis(&p.y_label, p.y_log)).legend(p.legend.unwrap_or(true));
     if let Some(l) = &p.letter {
         panel = panel.letter(l.clone());
     }

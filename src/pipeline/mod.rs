@@ -389,7 +389,9 @@ fn finish_study(p: &Pipeline, o: &Options, st: &StudyState, draw: bool) -> (Vec<
         .map(|c| checks::evaluate(&st.name, &o.profile, c, &st.quantities))
         .collect();
     let figs = if draw {
-        let names: Vec<String> = st.cases.iter().map(|c| c.name.clone()).collect();
+        // Every case of the study, not only the profile's: a figure that needs a case the
+        // profile does not run is reported as missing it, never drawn partial.
+        let names = case::case_names(study);
         let levels: Vec<usize> = st.cases.iter().map(|c| c.resolved.shape.level).collect();
         let (lo, hi) = (levels.iter().min().copied().unwrap_or(0), levels.iter().max().copied().unwrap_or(0));
         let note = format!(
