@@ -219,7 +219,9 @@ fn run_then_cached_rerun_figures_and_checks() {
     assert_eq!(r4.status.code(), Some(0), "{}", text(&r4));
     let err = String::from_utf8_lossy(&r4.stderr);
     assert!(err.contains("not used") && err.contains("computing 1 case(s)"), "{}", text(&r4));
-    assert_eq!(std::fs::read_to_string(figs.join("REPORT.md")).unwrap(), report);
+    // The same verdicts and measured numbers (the report's wall times may differ).
+    let checks2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(figs.join("checks.json")).unwrap()).unwrap();
+    assert_eq!(checks2, checks);
 
     // `list` shows both cached.
     let l = env.run(&["list"]);
