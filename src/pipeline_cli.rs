@@ -12,7 +12,11 @@ pub struct ChecksFailed(pub usize);
 
 impl std::fmt::Display for ChecksFailed {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} check(s) expected to hold do not (see the report)", self.0)
+        write!(
+            f,
+            "{} check(s) expected to hold do not (see the report)",
+            self.0
+        )
     }
 }
 
@@ -66,9 +70,17 @@ pub struct CaseArgs {
 
 type Result = std::result::Result<(), Box<dyn std::error::Error>>;
 
-fn setup(c: &Common, jobs: usize, force: bool, figures: Option<PathBuf>) -> std::result::Result<(Pipeline, Options), Box<dyn std::error::Error>> {
+fn setup(
+    c: &Common,
+    jobs: usize,
+    force: bool,
+    figures: Option<PathBuf>,
+) -> std::result::Result<(Pipeline, Options), Box<dyn std::error::Error>> {
     let p = Pipeline::load(&c.pipeline)?;
-    let profile = c.profile.clone().unwrap_or_else(|| p.file.pipeline.default_profile.clone());
+    let profile = c
+        .profile
+        .clone()
+        .unwrap_or_else(|| p.file.pipeline.default_profile.clone());
     p.profile(&profile)?;
     if jobs == 0 {
         return Err("--jobs 0: allowed 1 or more".into());
@@ -93,7 +105,11 @@ fn setup(c: &Common, jobs: usize, force: bool, figures: Option<PathBuf>) -> std:
 fn summarise(o: &Options, out: &Outcome, report: bool) -> Result {
     for f in &out.figures {
         if !f.missing.is_empty() {
-            eprintln!("figure {}: not drawn, cases missing from the cache: {}", f.id, f.missing.join(", "));
+            eprintln!(
+                "figure {}: not drawn, cases missing from the cache: {}",
+                f.id,
+                f.missing.join(", ")
+            );
         } else if let Some(e) = &f.error {
             eprintln!("figure {}: not drawn: {e}", f.id);
         }
@@ -109,15 +125,30 @@ fn summarise(o: &Options, out: &Outcome, report: bool) -> Result {
         } else {
             "ok"
         };
-        let measured: Vec<String> = r.measured.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        println!("{flag:>9}  {}/{}  expected {}, verdict {}  [{}]", r.study, r.id, r.expectation.word(), r.verdict, measured.join(", "));
+        let measured: Vec<String> = r
+            .measured
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        println!(
+            "{flag:>9}  {}/{}  expected {}, verdict {}  [{}]",
+            r.study,
+            r.id,
+            r.expectation.word(),
+            r.verdict,
+            measured.join(", ")
+        );
     }
     let drawn = out.figures.iter().filter(|f| !f.files.is_empty()).count();
     println!(
         "{} figure(s) drawn in {}{}",
         drawn,
         o.figures.display(),
-        if report { "; report in REPORT.md and checks.json there" } else { "" }
+        if report {
+            "; report in REPORT.md and checks.json there"
+        } else {
+            ""
+        }
     );
     let failed = out.rows.iter().filter(|r| r.fails()).count();
     if failed > 0 {
@@ -134,17 +165,31 @@ pub fn run(a: RunArgs) -> Result {
 
 pub fn figures(a: RunArgs) -> Result {
     if a.force || a.jobs != 1 {
-        return Err("rbcflow figures renders from the cache only: --force and --jobs do not apply".into());
+        return Err(
+            "rbcflow figures renders from the cache only: --force and --jobs do not apply".into(),
+        );
     }
     let (p, o) = setup(&a.common, 1, false, a.figures)?;
     let out = pipeline::figures(&p, &o)?;
     for f in &out.figures {
         if !f.missing.is_empty() {
-            eprintln!("figure {}: not drawn, cases missing from the cache: {}", f.id, f.missing.join(", "));
+            eprintln!(
+                "figure {}: not drawn, cases missing from the cache: {}",
+                f.id,
+                f.missing.join(", ")
+            );
         } else if let Some(e) = &f.error {
             eprintln!("figure {}: not drawn: {e}", f.id);
         } else {
-            println!("figure {}: {}", f.id, f.files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "));
+            println!(
+                "figure {}: {}",
+                f.id,
+                f.files
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
         }
     }
     Ok(())
@@ -152,7 +197,9 @@ pub fn figures(a: RunArgs) -> Result {
 
 pub fn check(a: RunArgs) -> Result {
     if a.force || a.jobs != 1 {
-        return Err("rbcflow check evaluates from the cache only: --force and --jobs do not apply".into());
+        return Err(
+            "rbcflow check evaluates from the cache only: --force and --jobs do not apply".into(),
+        );
     }
     let (p, o) = setup(&a.common, 1, false, a.figures)?;
     let out = pipeline::check(&p, &o)?;

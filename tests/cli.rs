@@ -151,8 +151,20 @@ fn shape_out_creates_missing_folders() {
     let dir = std::env::temp_dir().join(format!("rbcflow-cli-out-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let file = dir.join("new/deeper/rbc.vtu");
-    let out = rbcflow(&["shape", "--shape", "biconcave", "--level", "1", "--out", file.to_str().unwrap()]);
-    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    let out = rbcflow(&[
+        "shape",
+        "--shape",
+        "biconcave",
+        "--level",
+        "1",
+        "--out",
+        file.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(file.exists());
 }
 

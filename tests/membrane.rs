@@ -853,7 +853,10 @@ fn sliding_limits_and_tangentiality() {
             "sliding increases the cytoskeleton energy: F.w = {power:e}"
         );
         let mw: f64 = mass.apply(&w1).iter().zip(&w1).map(|(a, b)| a.dot(b)).sum();
-        assert!((power - mw).abs() <= 1e-12 * power, "F.w = {power:e}, w.Mw = {mw:e}");
+        assert!(
+            (power - mw).abs() <= 1e-12 * power,
+            "F.w = {power:e}, w.Mw = {mw:e}"
+        );
         // Discretely tangential: weak normal component and area rate (through D).
         let cw = norm(&sliding.weak_normal_component(&w1).unwrap());
         let cq = norm(&sliding.weak_normal_component(&q).unwrap());
@@ -903,7 +906,12 @@ fn tangential_distance(quad: &MembraneQuadrature, ctrl: &[Point], f: &[Point], w
             let (p, wj) = &pts[quad.offset(e) + k];
             let n = p.normal();
             let at = |c: &[Point]| -> Point {
-                q.basis.indices.iter().zip(&q.basis.value).map(|(&j, &v)| c[j] * v).sum()
+                q.basis
+                    .indices
+                    .iter()
+                    .zip(&q.basis.value)
+                    .map(|(&j, &v)| c[j] * v)
+                    .sum()
             };
             let fq = at(f);
             let pt = fq - n * n.dot(&fq);

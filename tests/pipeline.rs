@@ -126,25 +126,37 @@ impl Env {
 
     fn entries(&self) -> Vec<PathBuf> {
         let d = self.dir.join("cache/cases");
-        let mut v: Vec<PathBuf> = std::fs::read_dir(&d).map(|r| r.map(|e| e.unwrap().path()).collect()).unwrap_or_default();
+        let mut v: Vec<PathBuf> = std::fs::read_dir(&d)
+            .map(|r| r.map(|e| e.unwrap().path()).collect())
+            .unwrap_or_default();
         v.sort();
         v
     }
 }
 
 fn text(o: &Output) -> String {
-    format!("stdout:\n{}\nstderr:\n{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "stdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 /// Width, height and the RGB pixels of a PNG.
 fn png_pixels(path: &Path) -> (u32, u32, Vec<[u8; 3]>) {
     let bytes = std::fs::read(path).unwrap();
-    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().unwrap();
+    let mut reader = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap();
     let mut buf = vec![0; reader.output_buffer_size()];
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!(info.color_type, png::ColorType::Rgb, "{}", path.display());
     buf.truncate(info.buffer_size());
-    (info.width, info.height, buf.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+    (
+        info.width,
+        info.height,
+        buf.chunks(3).map(|c| [c[0], c[1], c[2]]).collect(),
+    )
 }
 
 #[test]
@@ -153,16 +165,29 @@ fn run_then_cached_rerun_figures_and_checks() {
     // `figures` and `check` on an empty cache never run a case.
     let f = env.run(&["figures"]);
     assert!(f.status.success(), "{}", text(&f));
-    assert!(String::from_utf8_lossy(&f.stderr).contains("cases missing from the cache: a, b"), "{}", text(&f));
+    assert!(
+        String::from_utf8_lossy(&f.stderr).contains("cases missing from the cache: a, b"),
+        "{}",
+        text(&f)
+    );
     assert!(env.entries().is_empty(), "figures ran a case");
     let c = env.run(&["check"]);
-    assert_eq!(c.status.code(), Some(1), "a check that cannot be evaluated does not hold: {}", text(&c));
+    assert_eq!(
+        c.status.code(),
+        Some(1),
+        "a check that cannot be evaluated does not hold: {}",
+        text(&c)
+    );
     assert!(env.entries().is_empty(), "check ran a case");
 
     // First run: both cases computed, figure drawn, checks as expected.
     let r = env.run(&["run"]);
     assert_eq!(r.status.code(), Some(0), "{}", text(&r));
-    assert!(String::from_utf8_lossy(&r.stderr).contains("computing 2 case(s)"), "{}", text(&r));
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("computing 2 case(s)"),
+        "{}",
+        text(&r)
+    );
     let entries = env.entries();
     assert_eq!(entries.len(), 2);
     for e in &entries {
@@ -174,7 +199,10 @@ fn run_then_cached_rerun_figures_and_checks() {
     let (w, h, px) = png_pixels(&figs.join("fig99.png"));
     assert_eq!(w, 480, "{w} x {h}");
     assert!(h > 360, "{w} x {h}");
-    for (name, c) in [("capsule blue", [0u8, 0, 255]), ("capsule-capsule green", [65, 171, 93])] {
+    for (name, c) in [
+        ("capsule blue", [0u8, 0, 255]),
+        ("capsule-capsule green", [65, 171, 93]),
+    ] {
         let n = px.iter().filter(|p| **p == c).count();
         assert!(n > 100, "{name}: {n} pixels");
     }
@@ -182,11 +210,24 @@ fn run_then_cached_rerun_figures_and_checks() {
     assert!(svg.trim_start().starts_with("<svg") || svg.trim_start().starts_with("<?xml"));
     assert!(svg.trim_end().ends_with("</svg>"));
     let report = std::fs::read_to_string(figs.join("REPORT.md")).unwrap();
-    assert!(report.contains("reaches-the-end") && report.contains("differs, as recorded"), "{report}");
-    let checks: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(figs.join("checks.json")).unwrap()).unwrap();
+    assert!(
+        report.contains("reaches-the-end") && report.contains("differs, as recorded"),
+        "{report}"
+    );
+    let checks: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(figs.join("checks.json")).unwrap()).unwrap();
     let rows = checks.as_array().unwrap();
     assert_eq!(rows.len(), 2);
-    for key in ["study", "id", "statement", "paper_line", "measured", "expectation", "verdict", "profile"] {
+    for key in [
+        "study",
+        "id",
+        "statement",
+        "paper_line",
+        "measured",
+        "expectation",
+        "verdict",
+        "profile",
+    ] {
         assert!(rows[0].get(key).is_some(), "checks.json lacks {key}");
     }
     assert_eq!(rows[0]["verdict"], "holds");
@@ -197,9 +238,19 @@ fn run_then_cached_rerun_figures_and_checks() {
     let manifest = std::fs::read(entries[0].join("complete.json")).unwrap();
     let r2 = env.run(&["run"]);
     assert_eq!(r2.status.code(), Some(0), "{}", text(&r2));
-    assert!(!String::from_utf8_lossy(&r2.stderr).contains("computing"), "{}", text(&r2));
-    assert_eq!(std::fs::read(entries[0].join("complete.json")).unwrap(), manifest);
-    assert_eq!(std::fs::read_to_string(figs.join("REPORT.md")).unwrap(), report);
+    assert!(
+        !String::from_utf8_lossy(&r2.stderr).contains("computing"),
+        "{}",
+        text(&r2)
+    );
+    assert_eq!(
+        std::fs::read(entries[0].join("complete.json")).unwrap(),
+        manifest
+    );
+    assert_eq!(
+        std::fs::read_to_string(figs.join("REPORT.md")).unwrap(),
+        report
+    );
 
     // `check` from the cache: exit 0, nothing computed.
     let c2 = env.run(&["check"]);
@@ -218,15 +269,25 @@ fn run_then_cached_rerun_figures_and_checks() {
     let r4 = env.run(&["run"]);
     assert_eq!(r4.status.code(), Some(0), "{}", text(&r4));
     let err = String::from_utf8_lossy(&r4.stderr);
-    assert!(err.contains("not used") && err.contains("computing 1 case(s)"), "{}", text(&r4));
+    assert!(
+        err.contains("not used") && err.contains("computing 1 case(s)"),
+        "{}",
+        text(&r4)
+    );
     // The same verdicts and measured numbers (the report's wall times may differ).
-    let checks2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(figs.join("checks.json")).unwrap()).unwrap();
+    let checks2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(figs.join("checks.json")).unwrap()).unwrap();
     assert_eq!(checks2, checks);
 
     // `list` shows both cached.
     let l = env.run(&["list"]);
     assert!(l.status.success());
-    assert_eq!(String::from_utf8_lossy(&l.stdout).matches("cached").count(), 2, "{}", text(&l));
+    assert_eq!(
+        String::from_utf8_lossy(&l.stdout).matches("cached").count(),
+        2,
+        "{}",
+        text(&l)
+    );
 }
 
 #[test]
@@ -235,7 +296,11 @@ fn a_failing_holds_check_exits_one() {
     let r = env.run(&["run"]);
     assert_eq!(r.status.code(), Some(1), "{}", text(&r));
     let out = String::from_utf8_lossy(&r.stdout);
-    assert!(out.contains("FAIL") && out.contains("wrong-on-purpose"), "{}", text(&r));
+    assert!(
+        out.contains("FAIL") && out.contains("wrong-on-purpose"),
+        "{}",
+        text(&r)
+    );
     let report = std::fs::read_to_string(env.dir.join("figures/ci/REPORT.md")).unwrap();
     assert!(report.contains("**FAILS**"), "{report}");
 }
@@ -248,7 +313,11 @@ fn case_command_computes_one_case() {
     assert_eq!(env.entries().len(), 1);
     let bad = env.run(&["case", "tiny/zz"]);
     assert_eq!(bad.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("no case \"zz\""), "{}", text(&bad));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("no case \"zz\""),
+        "{}",
+        text(&bad)
+    );
 }
 
 /// Each bad file exits with 2 and names the problem.
@@ -256,16 +325,58 @@ fn case_command_computes_one_case() {
 fn bad_pipeline_files_exit_two_naming_the_problem() {
     let good = tiny(false);
     let cases: Vec<(String, &str)> = vec![
-        (good.replace("studies = [\"tiny\"]", "studies = [\"tiny\", \"nope\"]"), "nope"),
-        (good.replace("title = \"tiny\"\nsection", "title = \"tiny\"\ncolour = 1\nsection"), "colour"),
-        (good.replace("\"model.kind\" = \"capsule-capsule\"", "\"flow.rat\" = 1.0"), "rat"),
-        (good.replace("shear_stress_Pa = 0.5", "shear_stress_Pa = nan"), "shear_stress_Pa"),
-        (good.replace("[profiles.other]\ndescription", "[profiles.other]\nstudies = [\"missing\"]\ndescription"), "missing"),
-        (good.replace("expr = \"a.d_final < 0\"", "expr = \"zz.d_final < 0\""), "zz"),
-        (good.replace("expr = \"a.d_final < 0\"", "expr = \"a.colour < 0\""), "colour"),
-        (good.replace("reason = \"D is positive in shear\"\n", ""), "reason"),
-        (good.replace("\"model.kind\" = \"capsule-capsule\"", "\"flow.rate\" = 1.0"), "study point"),
-        (good.replace("\"model.kind\" = \"capsule-capsule\"", "\"model.kind\" = \"capsul\""), "capsul"),
+        (
+            good.replace("studies = [\"tiny\"]", "studies = [\"tiny\", \"nope\"]"),
+            "nope",
+        ),
+        (
+            good.replace(
+                "title = \"tiny\"\nsection",
+                "title = \"tiny\"\ncolour = 1\nsection",
+            ),
+            "colour",
+        ),
+        (
+            good.replace("\"model.kind\" = \"capsule-capsule\"", "\"flow.rat\" = 1.0"),
+            "rat",
+        ),
+        (
+            good.replace("shear_stress_Pa = 0.5", "shear_stress_Pa = nan"),
+            "shear_stress_Pa",
+        ),
+        (
+            good.replace(
+                "[profiles.other]\ndescription",
+                "[profiles.other]\nstudies = [\"missing\"]\ndescription",
+            ),
+            "missing",
+        ),
+        (
+            good.replace("expr = \"a.d_final < 0\"", "expr = \"zz.d_final < 0\""),
+            "zz",
+        ),
+        (
+            good.replace("expr = \"a.d_final < 0\"", "expr = \"a.colour < 0\""),
+            "colour",
+        ),
+        (
+            good.replace("reason = \"D is positive in shear\"\n", ""),
+            "reason",
+        ),
+        (
+            good.replace(
+                "\"model.kind\" = \"capsule-capsule\"",
+                "\"flow.rate\" = 1.0",
+            ),
+            "study point",
+        ),
+        (
+            good.replace(
+                "\"model.kind\" = \"capsule-capsule\"",
+                "\"model.kind\" = \"capsul\"",
+            ),
+            "capsul",
+        ),
         (good.replace("[pipeline]", "[pipeline"), "syntax"),
     ];
     for (i, (text_, needle)) in cases.iter().enumerate() {
@@ -278,14 +389,24 @@ fn bad_pipeline_files_exit_two_naming_the_problem() {
             .unwrap();
         assert_eq!(o.status.code(), Some(2), "case {i}: {}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(needle) && err.contains("pipeline.toml"), "case {i}: expected {needle:?} in: {err}");
+        assert!(
+            err.contains(needle) && err.contains("pipeline.toml"),
+            "case {i}: expected {needle:?} in: {err}"
+        );
     }
     // An unknown study or profile on the command line.
     let env = Env::new("badargs", false);
-    for (args, needle) in [(vec!["list", "--profile", "nope"], "unknown profile"), (vec!["run", "--study", "nope"], "unknown study")] {
+    for (args, needle) in [
+        (vec!["list", "--profile", "nope"], "unknown profile"),
+        (vec!["run", "--study", "nope"], "unknown study"),
+    ] {
         let o = env.run(&args);
         assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-        assert!(String::from_utf8_lossy(&o.stderr).contains(needle), "{}", text(&o));
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains(needle),
+            "{}",
+            text(&o)
+        );
     }
 }
 
@@ -303,7 +424,10 @@ fn keys_change_with_the_scene() {
     let relabelled = tiny(false).replace("name = \"a\"", "name = \"a\"\nlabel = \"A\"");
     let p2 = Pipeline::parse(Path::new("pipeline.toml"), &relabelled).unwrap();
     assert_eq!(resolve_study(&p2, "ci", "tiny").unwrap()[0].key, a[0].key);
-    let tol = tiny(false).replace("scheme = \"explicit\"", "scheme = \"explicit\", tolerance = 2e-4");
+    let tol = tiny(false).replace(
+        "scheme = \"explicit\"",
+        "scheme = \"explicit\", tolerance = 2e-4",
+    );
     let p3 = Pipeline::parse(Path::new("pipeline.toml"), &tol).unwrap();
     assert_ne!(resolve_study(&p3, "ci", "tiny").unwrap()[0].key, a[0].key);
     // The point's conversion is recorded: Ca = tau R / mu_s.
@@ -317,7 +441,9 @@ fn the_project_pipeline_is_valid() {
     let p = rbcflow::pipeline::config::Pipeline::load(&path).unwrap();
     for profile in ["ci", "quick", "paper"] {
         for s in p.studies_for(profile, &[]).unwrap() {
-            assert!(!rbcflow::pipeline::case::resolve_study(&p, profile, &s).unwrap().is_empty());
+            assert!(!rbcflow::pipeline::case::resolve_study(&p, profile, &s)
+                .unwrap()
+                .is_empty());
         }
     }
 }

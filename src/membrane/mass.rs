@@ -77,7 +77,11 @@ fn assemble_mass(quad: &MembraneQuadrature, ctrl: &[Point]) -> Result<CsrMatrix,
             (0..m * m).map(move |rc| (idx[rc / m], idx[rc % m], dense[rc][0]))
         })
         .collect();
-    Ok(CsrMatrix::from_triplets(quad.n_control(), quad.n_control(), &all))
+    Ok(CsrMatrix::from_triplets(
+        quad.n_control(),
+        quad.n_control(),
+        &all,
+    ))
 }
 
 /// `K` weighted mass matrices `sum_q w_q J_q a_k(q) N_i N_j` (`[a_0, .., a_K-1] =

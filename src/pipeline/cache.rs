@@ -52,7 +52,9 @@ pub struct FileEntry {
 pub enum Status {
     Complete(Manifest),
     /// Started, not finished; `checkpoint` when a resumable checkpoint exists.
-    Partial { checkpoint: bool },
+    Partial {
+        checkpoint: bool,
+    },
     Missing,
     /// Present but not usable, with why.
     Corrupt(String),
@@ -89,7 +91,10 @@ const MANIFEST: &str = "complete.json";
 fn hash_file(path: &Path) -> std::io::Result<(u64, String)> {
     let bytes = std::fs::read(path)?;
     let h = Sha256::digest(&bytes);
-    Ok((bytes.len() as u64, h.iter().map(|b| format!("{b:02x}")).collect()))
+    Ok((
+        bytes.len() as u64,
+        h.iter().map(|b| format!("{b:02x}")).collect(),
+    ))
 }
 
 /// Writes `bytes` to `path` through a temporary file and a rename.
@@ -139,15 +144,25 @@ impl Cache {
             .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
         {
             Ok(m) => m,
-            Err(e) => return Status::Corrupt(format!("{}: unreadable manifest ({e})", mpath.display())),
+            Err(e) => {
+                return Status::Corrupt(format!("{}: unreadable manifest ({e})", mpath.display()))
+            }
         };
         if m.key != case.key {
-            return Status::Corrupt(format!("{}: stored key differs from the case's", mpath.display()));
+            return Status::Corrupt(format!(
+                "{}: stored key differs from the case's",
+                mpath.display()
+            ));
         }
         match std::fs::read_to_string(dir.join("case.json")) {
             Ok(t) => match serde_json::from_str::<serde_json::Value>(&t) {
                 Ok(v) if v["key_text"].as_str() == Some(case.key_text.as_str()) => {}
-                _ => return Status::Corrupt(format!("{}: case.json does not hold this case's key", dir.display())),
+                _ => {
+                    return Status::Corrupt(format!(
+                        "{}: case.json does not hold this case's key",
+                        dir.display()
+                    ))
+                }
             },
             Err(e) => return Status::Corrupt(format!("{}: case.json: {e}", dir.display())),
         }
@@ -156,7 +171,12 @@ impl Cache {
             match hash_file(&p) {
                 Ok((bytes, h)) if bytes == f.bytes && h == f.sha256 => {}
                 Ok((bytes, _)) => {
-                    return Status::Corrupt(format!("{}: {} bytes or content differ from the manifest ({} bytes)", p.display(), bytes, f.bytes))
+                    return Status::Corrupt(format!(
+                        "{}: {} bytes or content differ from the manifest ({} bytes)",
+                        p.display(),
+                        bytes,
+                        f.bytes
+                    ))
                 }
                 Err(e) => return Status::Corrupt(format!("{}: {e}", p.display())),
             }
@@ -176,7 +196,11 @@ impl Cache {
     /// Computes `case` into its entry (resuming from a checkpoint if one exists), under the
     /// entry's lock, and writes the manifest. Another process holding the lock is waited
     /// for; a lock whose process is gone is taken over.
-    pub fn compute(&self, case: &CaseDef, log: &mut dyn FnMut(&Progress)) -> Result<Manifest, CacheError> {
+    pub fn compute(
+        &self,
+        case: &CaseDef,
+        log: &mut dyn FnMut(&Progress),
+    ) -> Result<Manifest, CacheError> {
         let dir = self.entry(case);
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
         let _lock = Lock::acquire(&dir.join("lock"))?;
@@ -195,7 +219,10 @@ impl Cache {
         let outcome = if resumable {
             match crate::scene::resume(&case.resolved, &run, log) {
                 Err(SceneError::Resume { path, why }) => {
-                    eprintln!("note: {}: checkpoint {path} not usable ({why}); running from the start", case.id());
+                    eprintln!(
+                        "note: {}: checkpoint {path} not usable ({why}); running from the start",
+                        case.id()
+                    );
                     std::fs::remove_dir_all(&run).map_err(io(&run))?;
                     crate::scene::run(&case.resolved, &run, log)
                 }
@@ -211,9 +238,19 @@ impl Cache {
             Err(SceneError::Sim(e)) => {
                 let summary = std::fs::read_to_string(run.join("summary.json")).unwrap_or_default();
                 let v: serde_json::Value = serde_json::from_str(&summary).unwrap_or_default();
-                ("failed", Some(e.to_string()), v["wall_s"].as_f64().unwrap_or(f64::NAN), v["steps"]["accepted"].as_u64().unwrap_or(0) as usize)
+                (
+                    "failed",
+                    Some(e.to_string()),
+                    v["wall_s"].as_f64().unwrap_or(f64::NAN),
+                    v["steps"]["accepted"].as_u64().unwrap_or(0) as usize,
+                )
             }
-            Err(e) => return Err(CacheError::Run { case: case.id(), source: e }),
+            Err(e) => {
+                return Err(CacheError::Run {
+                    case: case.id(),
+                    source: e,
+                })
+            }
         };
         let mut files = Vec::new();
         let mut names: Vec<String> = std::fs::read_dir(&run)
@@ -226,7 +263,11 @@ impl Cache {
         for name in names {
             let p = run.join(&name);
             let (bytes, sha256) = hash_file(&p).map_err(io(&p))?;
-            files.push(FileEntry { name, bytes, sha256 });
+            files.push(FileEntry {
+                name,
+                bytes,
+                sha256,
+            });
         }
         let m = Manifest {
             key: case.key.clone(),
@@ -237,7 +278,10 @@ impl Cache {
             steps,
             files,
         };
-        write_atomic(&dir.join(MANIFEST), &serde_json::to_vec_pretty(&m).expect("serialises"))?;
+        write_atomic(
+            &dir.join(MANIFEST),
+            &serde_json::to_vec_pretty(&m).expect("serialises"),
+        )?;
         Ok(m)
     }
 }
@@ -251,22 +295,39 @@ impl Lock {
     fn acquire(path: &Path) -> Result<Self, CacheError> {
         let mut announced = false;
         loop {
-            match std::fs::OpenOptions::new().write(true).create_new(true).open(path) {
+            match std::fs::OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(path)
+            {
                 Ok(mut f) => {
                     writeln!(f, "{}", std::process::id()).map_err(io(path))?;
-                    return Ok(Self { path: path.to_path_buf() });
+                    return Ok(Self {
+                        path: path.to_path_buf(),
+                    });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let owner = std::fs::read_to_string(path).ok().and_then(|t| t.trim().parse::<u32>().ok());
-                    let alive = owner.is_some_and(|pid| pid != std::process::id() && Path::new(&format!("/proc/{pid}")).exists());
+                    let owner = std::fs::read_to_string(path)
+                        .ok()
+                        .and_then(|t| t.trim().parse::<u32>().ok());
+                    let alive = owner.is_some_and(|pid| {
+                        pid != std::process::id() && Path::new(&format!("/proc/{pid}")).exists()
+                    });
                     if !alive {
                         // The owner is gone (killed): its checkpoint is resumed.
-                        eprintln!("note: {}: stale lock of pid {owner:?} removed", path.display());
+                        eprintln!(
+                            "note: {}: stale lock of pid {owner:?} removed",
+                            path.display()
+                        );
                         let _ = std::fs::remove_file(path);
                         continue;
                     }
                     if !announced {
-                        eprintln!("note: {} is held by pid {}; waiting", path.display(), owner.unwrap_or(0));
+                        eprintln!(
+                            "note: {} is held by pid {}; waiting",
+                            path.display(),
+                            owner.unwrap_or(0)
+                        );
                         announced = true;
                     }
                     std::thread::sleep(std::time::Duration::from_secs(2));

@@ -81,7 +81,11 @@ pub fn case_names(study: &Study) -> Vec<String> {
 /// The names matching `pattern`: equal, or starting with the prefix before a final `*`.
 pub fn match_cases(names: &[String], pattern: &str) -> Vec<String> {
     match pattern.strip_suffix('*') {
-        Some(prefix) => names.iter().filter(|n| n.starts_with(prefix)).cloned().collect(),
+        Some(prefix) => names
+            .iter()
+            .filter(|n| n.starts_with(prefix))
+            .cloned()
+            .collect(),
         None => names.iter().filter(|n| *n == pattern).cloned().collect(),
     }
 }
@@ -132,16 +136,28 @@ fn is_double_layer(table: &toml::Table) -> bool {
 
 /// Resolves every case of `study` at `profile` (in case order, restricted to the
 /// profile's selection).
-pub fn resolve_study(p: &Pipeline, profile: &str, study_name: &str) -> Result<Vec<CaseDef>, ConfigError> {
+pub fn resolve_study(
+    p: &Pipeline,
+    profile: &str,
+    study_name: &str,
+) -> Result<Vec<CaseDef>, ConfigError> {
     let study = p.study(study_name)?;
     let prof = p.profile(profile)?;
     let pstudy = prof.study.get(study_name).cloned().unwrap_or_default();
-    let selected = |n: &str| pstudy.cases.as_ref().map_or(true, |c| c.iter().any(|x| x == n));
+    let selected = |n: &str| {
+        pstudy
+            .cases
+            .as_ref()
+            .map_or(true, |c| c.iter().any(|x| x == n))
+    };
     let skey = format!("studies.{study_name}");
     for k in POINT_KEYS {
         let (sec, name) = k.split_once('.').expect("dotted");
         if study.scene.get(sec).and_then(|t| t.get(name)).is_some() {
-            return Err(p.err(format!("{skey}.scene.{k}"), "comes from the study point ([studies.NAME.point])"));
+            return Err(p.err(
+                format!("{skey}.scene.{k}"),
+                "comes from the study point ([studies.NAME.point])",
+            ));
         }
     }
     let base_point = toml::Table::try_from(study.point).expect("a point serialises");
@@ -153,7 +169,12 @@ pub fn resolve_study(p: &Pipeline, profile: &str, study_name: &str) -> Result<Ve
                 .names
                 .iter()
                 .zip(&v.values)
-                .map(|(n, val)| (format!("{}_{n}", c.name), Some((v.key.clone(), val.clone()))))
+                .map(|(n, val)| {
+                    (
+                        format!("{}_{n}", c.name),
+                        Some((v.key.clone(), val.clone())),
+                    )
+                })
                 .collect(),
             None => vec![(c.name.clone(), None)],
         };
@@ -163,10 +184,23 @@ pub fn resolve_study(p: &Pipeline, profile: &str, study_name: &str) -> Result<Ve
             }
             let mut table = study.scene.clone();
             let mut point = base_point.clone();
-            apply(p, &format!("profiles.{profile}"), &mut table, &mut point, &prof.set)?;
-            apply(p, &format!("profiles.{profile}.study.{study_name}"), &mut table, &mut point, &pstudy.set)?;
+            apply(
+                p,
+                &format!("profiles.{profile}"),
+                &mut table,
+                &mut point,
+                &prof.set,
+            )?;
+            apply(
+                p,
+                &format!("profiles.{profile}.study.{study_name}"),
+                &mut table,
+                &mut point,
+                &pstudy.set,
+            )?;
             for u in &c.unset {
-                unset_path(&mut table, u).map_err(|e| p.err(format!("{ckey}.unset"), e.to_string()))?;
+                unset_path(&mut table, u)
+                    .map_err(|e| p.err(format!("{ckey}.unset"), e.to_string()))?;
             }
             apply(p, &ckey, &mut table, &mut point, &c.set)?;
             if let Some((k, v)) = vary {
@@ -174,21 +208,41 @@ pub fn resolve_study(p: &Pipeline, profile: &str, study_name: &str) -> Result<Ve
                 one.insert(k, v);
                 apply(p, &format!("{ckey}.vary"), &mut table, &mut point, &one)?;
             }
-            let point: Point = toml::Value::Table(point)
-                .try_into()
-                .map_err(|e: toml::de::Error| p.err(format!("{ckey} (point)"), e.to_string().trim().to_string()))?;
+            let point: Point =
+                toml::Value::Table(point)
+                    .try_into()
+                    .map_err(|e: toml::de::Error| {
+                        p.err(format!("{ckey} (point)"), e.to_string().trim().to_string())
+                    })?;
             let derived = point
                 .derive(&p.file.constants)
                 .map_err(|(k, m)| p.err(format!("{skey}.point.{k}"), m))?;
-            let set = |t: &mut toml::Table, k: &str, v: toml::Value| set_path(t, k, v).expect("a scene section is a table");
-            set(&mut table, "flow.kind", toml::Value::String(point.flow.scene_kind().into()));
+            let set = |t: &mut toml::Table, k: &str, v: toml::Value| {
+                set_path(t, k, v).expect("a scene section is a table")
+            };
+            set(
+                &mut table,
+                "flow.kind",
+                toml::Value::String(point.flow.scene_kind().into()),
+            );
             set(&mut table, "flow.rate", toml::Value::Float(derived.rate));
-            set(&mut table, "flow.viscosity_ratio", toml::Value::Float(derived.viscosity_ratio));
+            set(
+                &mut table,
+                "flow.viscosity_ratio",
+                toml::Value::Float(derived.viscosity_ratio),
+            );
             if is_double_layer(&table) && !has_friction(&table) {
-                set(&mut table, "model.friction", toml::Value::Float(derived.friction));
+                set(
+                    &mut table,
+                    "model.friction",
+                    toml::Value::Float(derived.friction),
+                );
             }
-            let scene = Scene::from_table(table.clone()).map_err(|e| p.err(format!("{ckey} (scene {name})"), e.to_string()))?;
-            let resolved = scene.resolve().map_err(|e| p.err(format!("{ckey} (scene {name})"), e.to_string()))?;
+            let scene = Scene::from_table(table.clone())
+                .map_err(|e| p.err(format!("{ckey} (scene {name})"), e.to_string()))?;
+            let resolved = scene
+                .resolve()
+                .map_err(|e| p.err(format!("{ckey} (scene {name})"), e.to_string()))?;
             let key_text = key_text(&resolved);
             let key = hex(&Sha256::digest(key_text.as_bytes()));
             out.push(CaseDef {
@@ -228,7 +282,10 @@ mod tests {
 
     #[test]
     fn pattern_matching() {
-        let names: Vec<String> = ["vc_cf1", "vc_cf10", "capsule"].iter().map(|s| s.to_string()).collect();
+        let names: Vec<String> = ["vc_cf1", "vc_cf10", "capsule"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         assert_eq!(match_cases(&names, "vc_cf*").len(), 2);
         assert_eq!(match_cases(&names, "capsule"), vec!["capsule"]);
         assert!(match_cases(&names, "caps").is_empty());

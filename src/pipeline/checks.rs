@@ -38,7 +38,9 @@ pub struct CheckRow {
 impl CheckRow {
     /// A check expected to hold that does not (what makes the exit code 1).
     pub fn fails(&self) -> bool {
-        self.expectation == Expectation::Holds && self.verdict != "holds" && self.verdict != "skipped"
+        self.expectation == Expectation::Holds
+            && self.verdict != "holds"
+            && self.verdict != "skipped"
     }
 
     /// A check expected to differ that holds now.
@@ -70,7 +72,10 @@ pub fn evaluate(
     };
     if !check.profiles.iter().any(|p| p == profile) {
         row.verdict = "skipped".into();
-        row.note = Some(format!("not meaningful at profile {profile:?} (meaningful at: {})", check.profiles.join(", ")));
+        row.note = Some(format!(
+            "not meaningful at profile {profile:?} (meaningful at: {})",
+            check.profiles.join(", ")
+        ));
         return row;
     }
     let expr = Expr::parse(&check.expr).expect("checked when the pipeline was read");
@@ -81,7 +86,10 @@ pub fn evaluate(
         }
         let (case, q) = r.split_once('.').expect("a reference has one dot");
         match quantities.get(case) {
-            Some(Some(qs)) => qs.get(q).cloned().ok_or_else(|| format!("{r}: not measured")),
+            Some(Some(qs)) => qs
+                .get(q)
+                .cloned()
+                .ok_or_else(|| format!("{r}: not measured")),
             _ => Err(format!("case {case} is not in the cache")),
         }
     };
@@ -151,31 +159,75 @@ mod tests {
 
     #[test]
     fn expectation_logic() {
-        let holds = evaluate("s", "ci", &spec("abs(a.frequency - 1) < tol", Expectation::Holds), &qs(1.05));
+        let holds = evaluate(
+            "s",
+            "ci",
+            &spec("abs(a.frequency - 1) < tol", Expectation::Holds),
+            &qs(1.05),
+        );
         assert_eq!(holds.verdict, "holds");
         assert!(!holds.fails());
-        let fails = evaluate("s", "ci", &spec("abs(a.frequency - 1) < tol", Expectation::Holds), &qs(1.5));
+        let fails = evaluate(
+            "s",
+            "ci",
+            &spec("abs(a.frequency - 1) < tol", Expectation::Holds),
+            &qs(1.5),
+        );
         assert_eq!(fails.verdict, "differs");
         assert!(fails.fails());
         assert_eq!(fails.measured["a.frequency"], "1.5");
-        let differs = evaluate("s", "ci", &spec("a.frequency < 1", Expectation::Differs), &qs(1.5));
+        let differs = evaluate(
+            "s",
+            "ci",
+            &spec("a.frequency < 1", Expectation::Differs),
+            &qs(1.5),
+        );
         assert!(!differs.fails() && !differs.newly_holds());
-        let now = evaluate("s", "ci", &spec("a.frequency < 1", Expectation::Differs), &qs(0.5));
+        let now = evaluate(
+            "s",
+            "ci",
+            &spec("a.frequency < 1", Expectation::Differs),
+            &qs(0.5),
+        );
         assert!(now.newly_holds() && !now.fails());
     }
 
     #[test]
     fn missing_nan_and_skipped() {
         let mut und = qs(1.0);
-        und.get_mut("a").unwrap().as_mut().unwrap().insert("regime", Value::Str("undetermined".into()));
-        let r = evaluate("s", "ci", &spec("a.regime == \"tumbling\"", Expectation::Differs), &und);
+        und.get_mut("a")
+            .unwrap()
+            .as_mut()
+            .unwrap()
+            .insert("regime", Value::Str("undetermined".into()));
+        let r = evaluate(
+            "s",
+            "ci",
+            &spec("a.regime == \"tumbling\"", Expectation::Differs),
+            &und,
+        );
         assert_eq!(r.verdict, "not-evaluated");
-        let nan = evaluate("s", "ci", &spec("a.frequency < 1", Expectation::Holds), &qs(f64::NAN));
+        let nan = evaluate(
+            "s",
+            "ci",
+            &spec("a.frequency < 1", Expectation::Holds),
+            &qs(f64::NAN),
+        );
         assert_eq!(nan.verdict, "not-evaluated");
         assert!(nan.fails());
-        let gone = evaluate("s", "ci", &spec("gone.frequency < 1", Expectation::Holds), &qs(1.0));
+        let gone = evaluate(
+            "s",
+            "ci",
+            &spec("gone.frequency < 1", Expectation::Holds),
+            &qs(1.0),
+        );
         assert_eq!(gone.verdict, "not-evaluated");
-        let skipped = evaluate("s", "paper", &spec("a.frequency < 1", Expectation::Holds), &qs(1.0));
+        let skipped = evaluate(
+            "s",
+            "paper",
+            &spec("a.frequency < 1", Expectation::Holds),
+            &qs(1.0),
+        );
         assert_eq!(skipped.verdict, "skipped");
         assert!(!skipped.fails());
     }

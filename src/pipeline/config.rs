@@ -255,7 +255,8 @@ pub struct Pipeline {
 /// Whether `s` is an identifier usable in check expressions.
 fn is_identifier(s: &str) -> bool {
     let mut c = s.chars();
-    c.next().is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
+    c.next()
+        .is_some_and(|f| f.is_ascii_alphabetic() || f == '_')
         && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
 }
 
@@ -272,11 +273,12 @@ impl Pipeline {
 
     /// Parses and checks `text` (read from `path`).
     pub fn parse(path: &Path, text: &str) -> Result<Self, ConfigError> {
-        let file: PipelineFile = toml::from_str(text).map_err(|e: toml::de::Error| ConfigError {
-            file: path.display().to_string(),
-            key: "(syntax)".into(),
-            message: e.to_string().trim().replace('\n', " | "),
-        })?;
+        let file: PipelineFile =
+            toml::from_str(text).map_err(|e: toml::de::Error| ConfigError {
+                file: path.display().to_string(),
+                key: "(syntax)".into(),
+                message: e.to_string().trim().replace('\n', " | "),
+            })?;
         let p = Pipeline {
             path: path.to_path_buf(),
             file,
@@ -313,7 +315,12 @@ impl Pipeline {
                 "profile",
                 format!(
                     "unknown profile {name:?} (allowed: {})",
-                    self.file.profiles.keys().cloned().collect::<Vec<_>>().join(", ")
+                    self.file
+                        .profiles
+                        .keys()
+                        .cloned()
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             )
         })
@@ -349,12 +356,18 @@ impl Pipeline {
             return Err(self.err(k, format!("{v} (allowed: finite, > 0)")));
         }
         if !(f.cost.strain_per_step.is_finite() && f.cost.strain_per_step > 0.0) {
-            return Err(self.err("cost.strain_per_step", format!("{} (allowed: > 0)", f.cost.strain_per_step)));
+            return Err(self.err(
+                "cost.strain_per_step",
+                format!("{} (allowed: > 0)", f.cost.strain_per_step),
+            ));
         }
         for (lvl, m) in &f.cost.seconds_per_step {
             for (k, v) in m {
                 if !(v.is_finite() && *v > 0.0) {
-                    return Err(self.err(format!("cost.seconds_per_step.{lvl}.{k}"), format!("{v} (allowed: > 0)")));
+                    return Err(self.err(
+                        format!("cost.seconds_per_step.{lvl}.{k}"),
+                        format!("{v} (allowed: > 0)"),
+                    ));
                 }
             }
         }
@@ -435,7 +448,11 @@ impl Pipeline {
                 if v.values.len() != v.names.len() || v.values.is_empty() {
                     return Err(self.err(
                         key(&format!("cases.{}.vary", c.name)),
-                        format!("{} values and {} names (one name per value, at least one)", v.values.len(), v.names.len()),
+                        format!(
+                            "{} values and {} names (one name per value, at least one)",
+                            v.values.len(),
+                            v.names.len()
+                        ),
                     ));
                 }
             }
@@ -463,7 +480,10 @@ impl Pipeline {
             for r in e.refs() {
                 if r == "tol" {
                     if c.tolerance.is_none() {
-                        return Err(self.err(format!("{k}.expr"), "uses tol but the check has no tolerance"));
+                        return Err(self.err(
+                            format!("{k}.expr"),
+                            "uses tol but the check has no tolerance",
+                        ));
                     }
                     continue;
                 }
@@ -479,18 +499,30 @@ impl Pipeline {
                         format!("{k}.expr"),
                         format!(
                             "refers to quantity {q:?}, which is not measured (allowed: {})",
-                            QUANTITIES.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+                            QUANTITIES
+                                .iter()
+                                .map(|(n, _)| *n)
+                                .collect::<Vec<_>>()
+                                .join(", ")
                         ),
                     ));
                 }
             }
             if let Some(t) = c.tolerance {
                 if !(t.is_finite() && t >= 0.0) {
-                    return Err(self.err(format!("{k}.tolerance"), format!("{t} (allowed: finite, >= 0)")));
+                    return Err(self.err(
+                        format!("{k}.tolerance"),
+                        format!("{t} (allowed: finite, >= 0)"),
+                    ));
                 }
             }
-            if c.expectation == Expectation::Differs && c.reason.as_deref().unwrap_or("").trim().is_empty() {
-                return Err(self.err(format!("{k}.reason"), "an expectation \"differs\" needs its reason: the measured numbers and why"));
+            if c.expectation == Expectation::Differs
+                && c.reason.as_deref().unwrap_or("").trim().is_empty()
+            {
+                return Err(self.err(
+                    format!("{k}.reason"),
+                    "an expectation \"differs\" needs its reason: the measured numbers and why",
+                ));
             }
             for p in &c.profiles {
                 if !self.file.profiles.contains_key(p) {
@@ -505,7 +537,10 @@ impl Pipeline {
             }
             if let Some([w, h]) = fig.panel_size {
                 if !(200..=2000).contains(&w) || !(150..=2000).contains(&h) {
-                    return Err(self.err(format!("{k}.panel_size"), format!("[{w}, {h}] (allowed: width 200..=2000, height 150..=2000)")));
+                    return Err(self.err(
+                        format!("{k}.panel_size"),
+                        format!("[{w}, {h}] (allowed: width 200..=2000, height 150..=2000)"),
+                    ));
                 }
             }
             for (i, p) in fig.panels.iter().enumerate() {
@@ -516,18 +551,27 @@ impl Pipeline {
                 for s in &p.series {
                     let matched = super::case::match_cases(&names, &s.cases);
                     if matched.is_empty() {
-                        return Err(self.err(format!("{pk}.series"), format!("{:?} matches no case (cases: {names:?})", s.cases)));
+                        return Err(self.err(
+                            format!("{pk}.series"),
+                            format!("{:?} matches no case (cases: {names:?})", s.cases),
+                        ));
                     }
                     if let Some(m) = &s.mark {
                         if crate::pipeline::figures::parse_mark(m).is_none() {
-                            return Err(self.err(format!("{pk}.series.mark"), format!("{m:?} (allowed: line, dashed, points, line-points)")));
+                            return Err(self.err(
+                                format!("{pk}.series.mark"),
+                                format!("{m:?} (allowed: line, dashed, points, line-points)"),
+                            ));
                         }
                     }
                 }
                 if p.kind == PanelKind::Sweep {
                     for q in [p.x.as_deref().unwrap_or(""), p.y.as_str()] {
                         if !QUANTITIES.iter().any(|(n, _)| *n == q) {
-                            return Err(self.err(pk.clone(), format!("sweep axis {q:?} is not a measured quantity")));
+                            return Err(self.err(
+                                pk.clone(),
+                                format!("sweep axis {q:?} is not a measured quantity"),
+                            ));
                         }
                     }
                 }
@@ -535,7 +579,12 @@ impl Pipeline {
                     match (r.x, r.point.as_deref()) {
                         (Some(x), None) if x.is_finite() => {}
                         (None, Some("friction")) => {}
-                        _ => return Err(self.err(format!("{pk}.ref_lines"), "give x (a finite number) or point = \"friction\"")),
+                        _ => {
+                            return Err(self.err(
+                                format!("{pk}.ref_lines"),
+                                "give x (a finite number) or point = \"friction\"",
+                            ))
+                        }
                     }
                 }
             }

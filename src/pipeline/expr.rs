@@ -98,7 +98,9 @@ fn tokenize(s: &str) -> Result<Vec<Tok>, String> {
         let ch = c[i];
         if ch.is_whitespace() {
             i += 1;
-        } else if ch.is_ascii_digit() || (ch == '.' && c.get(i + 1).is_some_and(|d| d.is_ascii_digit())) {
+        } else if ch.is_ascii_digit()
+            || (ch == '.' && c.get(i + 1).is_some_and(|d| d.is_ascii_digit()))
+        {
             let start = i;
             while i < c.len()
                 && (c[i].is_ascii_digit()
@@ -110,7 +112,9 @@ fn tokenize(s: &str) -> Result<Vec<Tok>, String> {
                 i += 1;
             }
             let t: String = c[start..i].iter().collect();
-            out.push(Tok::Num(t.parse().map_err(|_| format!("bad number {t:?}"))?));
+            out.push(Tok::Num(
+                t.parse().map_err(|_| format!("bad number {t:?}"))?,
+            ));
         } else if ch.is_ascii_alphabetic() || ch == '_' {
             let start = i;
             while i < c.len() && (c[i].is_ascii_alphanumeric() || c[i] == '_' || c[i] == '.') {
@@ -311,7 +315,10 @@ impl Expr {
         };
         let e = p.or()?;
         if p.pos != p.toks.len() {
-            return Err(format!("unexpected {:?} after a complete expression", p.toks[p.pos]));
+            return Err(format!(
+                "unexpected {:?} after a complete expression",
+                p.toks[p.pos]
+            ));
         }
         Ok(e)
     }
@@ -423,7 +430,9 @@ fn compare(op: Cmp, a: &Value, b: &Value) -> Result<bool, String> {
         (Value::Str(x), Value::Str(y)) => match op {
             Cmp::Eq => Ok(x == y),
             Cmp::Ne => Ok(x != y),
-            _ => Err(format!("strings {a} and {b} can only be compared with == or !=")),
+            _ => Err(format!(
+                "strings {a} and {b} can only be compared with == or !="
+            )),
         },
         (Value::Bool(x), Value::Bool(y)) if matches!(op, Cmp::Eq | Cmp::Ne) => {
             Ok((x == y) == (op == Cmp::Eq))
@@ -457,14 +466,20 @@ mod tests {
         assert_eq!(eval("1 + 2 * 3 == 7").unwrap(), Value::Bool(true));
         assert_eq!(eval("-(1 - 3) / 2 == 1").unwrap(), Value::Bool(true));
         assert_eq!(eval("abs(c.f - 3.2) <= tol").unwrap(), Value::Bool(true));
-        assert_eq!(eval("max(v.f, vc.f, c.f) == 3 and min(1e-3, 2) == 0.001").unwrap(), Value::Bool(true));
+        assert_eq!(
+            eval("max(v.f, vc.f, c.f) == 3 and min(1e-3, 2) == 0.001").unwrap(),
+            Value::Bool(true)
+        );
     }
 
     #[test]
     fn chained_order_and_strings() {
         assert_eq!(eval("c.f > vc.f > v.f").unwrap(), Value::Bool(true));
         assert_eq!(eval("c.f > v.f > vc.f").unwrap(), Value::Bool(false));
-        assert_eq!(eval("c.regime == \"tumbling\" and not c.regime != \"tumbling\"").unwrap(), Value::Bool(true));
+        assert_eq!(
+            eval("c.regime == \"tumbling\" and not c.regime != \"tumbling\"").unwrap(),
+            Value::Bool(true)
+        );
         assert!(eval("c.regime < \"x\"").is_err());
     }
 
@@ -479,8 +494,12 @@ mod tests {
         let e = Expr::parse("abs(c.f / vc.f - 0.5) < tol and c.f > 0").unwrap();
         assert_eq!(e.refs(), vec!["c.f", "vc.f", "tol"]);
         assert!(Expr::parse("c.f >").is_err());
-        assert!(Expr::parse("foo(c.f)").unwrap_err().contains("unknown function"));
-        assert!(Expr::parse("capsule").unwrap_err().contains("not a reference"));
+        assert!(Expr::parse("foo(c.f)")
+            .unwrap_err()
+            .contains("unknown function"));
+        assert!(Expr::parse("capsule")
+            .unwrap_err()
+            .contains("not a reference"));
         assert!(Expr::parse("(c.f").is_err());
         assert!(eval("u.f > 1").unwrap_err().contains("unknown"));
         assert!(eval("c.f + 1").is_ok()); // a number: the check layer rejects non-booleans

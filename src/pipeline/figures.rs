@@ -65,8 +65,16 @@ pub struct StudyData<'a> {
 }
 
 /// Renders every figure of a study into `dir`.
-pub fn render_study(figures: &[FigureSpec], all_names: &[String], d: &StudyData, dir: &Path) -> Vec<FigureOutcome> {
-    figures.iter().map(|f| render_one(f, all_names, d, dir)).collect()
+pub fn render_study(
+    figures: &[FigureSpec],
+    all_names: &[String],
+    d: &StudyData,
+    dir: &Path,
+) -> Vec<FigureOutcome> {
+    figures
+        .iter()
+        .map(|f| render_one(f, all_names, d, dir))
+        .collect()
 }
 
 fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path) -> FigureOutcome {
@@ -94,7 +102,12 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
     let cols = spec.cols.unwrap_or(spec.panels.len()).max(1);
     let rows = spec.panels.len().div_ceil(cols);
     let mut fig = Figure::new(rows, cols)
-        .panel_size(spec.panel_size.map_or(crate::plot::DEFAULT_PANEL_SIZE.0, |s| s[0]), spec.panel_size.map_or(crate::plot::DEFAULT_PANEL_SIZE.1, |s| s[1]))
+        .panel_size(
+            spec.panel_size
+                .map_or(crate::plot::DEFAULT_PANEL_SIZE.0, |s| s[0]),
+            spec.panel_size
+                .map_or(crate::plot::DEFAULT_PANEL_SIZE.1, |s| s[1]),
+        )
         .title(spec.title.clone())
         .caption_note(format!("{} {}", spec.caption, d.note));
     for p in &spec.panels {
@@ -116,7 +129,10 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
 }
 
 fn case_by_name<'a>(d: &'a StudyData, name: &str) -> &'a CaseDef {
-    d.cases.iter().find(|c| c.name == name).expect("a present case is a case of the study")
+    d.cases
+        .iter()
+        .find(|c| c.name == name)
+        .expect("a present case is a case of the study")
 }
 
 fn num(q: Option<&Value>) -> f64 {
@@ -127,8 +143,15 @@ fn num(q: Option<&Value>) -> f64 {
 }
 
 fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Panel, String> {
-    let axis = |label: &str, log: bool| if log { Axis::log(label) } else { Axis::linear(label) };
-    let mut panel = Panel::new(axis(&p.x_label, p.x_log), axis(&p.y_label, p.y_log)).legend(p.legend.unwrap_or(true));
+    let axis = |label: &str, log: bool| {
+        if log {
+            Axis::log(label)
+        } else {
+            Axis::linear(label)
+        }
+    };
+    let mut panel = Panel::new(axis(&p.x_label, p.x_log), axis(&p.y_label, p.y_log))
+        .legend(p.legend.unwrap_or(true));
     if let Some(l) = &p.letter {
         panel = panel.letter(l.clone());
     }
@@ -142,18 +165,31 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
             (PanelKind::Timeseries, false) => Mark::Line,
             (PanelKind::Sweep, _) => Mark::LinePoints,
         };
-        let mark = s.mark.as_deref().and_then(parse_mark).unwrap_or(default_mark);
+        let mark = s
+            .mark
+            .as_deref()
+            .and_then(parse_mark)
+            .unwrap_or(default_mark);
         match p.kind {
             PanelKind::Timeseries => {
                 for name in names {
                     let case = case_by_name(d, &name);
                     let data = d.data[&name].as_ref().expect("present");
                     let xc = p.x.as_deref().unwrap_or("t");
-                    let xs = data.series.column(xc).ok_or_else(|| format!("no column {xc:?} in timeseries.csv"))?;
-                    let ys = data.series.column(&p.y).ok_or_else(|| format!("no column {:?} in timeseries.csv", p.y))?;
+                    let xs = data
+                        .series
+                        .column(xc)
+                        .ok_or_else(|| format!("no column {xc:?} in timeseries.csv"))?;
+                    let ys = data
+                        .series
+                        .column(&p.y)
+                        .ok_or_else(|| format!("no column {:?} in timeseries.csv", p.y))?;
                     let color = model_color(case.resolved.model.kind);
                     let label = s.label.clone().unwrap_or_else(|| case.label.clone());
-                    panel = panel.series(Series::new(mark, color, xs.iter().copied().zip(ys.iter().copied())).label(label));
+                    panel = panel.series(
+                        Series::new(mark, color, xs.iter().copied().zip(ys.iter().copied()))
+                            .label(label),
+                    );
                     if p.jeffery {
                         if let Some(line) = jeffery_series(case, d, &xs, &ys, color) {
                             panel = panel.series(line);
@@ -171,7 +207,12 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let first = case_by_name(d, &names[0]);
                 let color = model_color(first.resolved.model.kind);
-                let label = s.label.clone().unwrap_or_else(|| s.cases.trim_end_matches('*').trim_end_matches('_').to_string());
+                let label = s.label.clone().unwrap_or_else(|| {
+                    s.cases
+                        .trim_end_matches('*')
+                        .trim_end_matches('_')
+                        .to_string()
+                });
                 panel = panel.series(Series::new(mark, color, pts).label(label));
             }
         }
@@ -186,14 +227,22 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
 /// Jeffery's orbit with `r` fitted to the case's tumbling frequency, in phase with the
 /// case at its first passage of `theta/pi` through 1/2 (Jeffery's orbit passes there at
 /// `rate t = (pi/2)(r + 1/r)`); `None` unless the case tumbles.
-fn jeffery_series(case: &CaseDef, d: &StudyData, t: &[f64], theta: &[f64], color: Rgb) -> Option<Series> {
+fn jeffery_series(
+    case: &CaseDef,
+    d: &StudyData,
+    t: &[f64],
+    theta: &[f64],
+    color: Rgb,
+) -> Option<Series> {
     let q = d.quantities.get(&case.name)?.as_ref()?;
     let r = num(q.get("jeffery_r"));
     if !r.is_finite() {
         return None;
     }
     let rate = case.resolved_rate();
-    let k = theta.windows(2).position(|w| (w[0] - 0.5) * (w[1] - 0.5) <= 0.0 && w[0] != w[1])?;
+    let k = theta
+        .windows(2)
+        .position(|w| (w[0] - 0.5) * (w[1] - 0.5) <= 0.0 && w[0] != w[1])?;
     let s = (0.5 - theta[k]) / (theta[k + 1] - theta[k]);
     let t_pass = t[k] + s * (t[k + 1] - t[k]);
     let half = 0.5 * std::f64::consts::PI * (r + 1.0 / r);

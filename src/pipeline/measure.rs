@@ -67,7 +67,12 @@ impl Table {
                 .collect::<Result<_, _>>()
                 .map_err(|e| format!("row {}: {e}", i + 2))?;
             if row.len() != columns.len() {
-                return Err(format!("row {}: {} values for {} columns", i + 2, row.len(), columns.len()));
+                return Err(format!(
+                    "row {}: {} values for {} columns",
+                    i + 2,
+                    row.len(),
+                    columns.len()
+                ));
             }
             rows.push(row);
         }
@@ -91,9 +96,11 @@ pub struct CaseData {
 impl CaseData {
     /// Reads `run/summary.json` and `run/timeseries.csv` of a cache entry.
     pub fn load(run_dir: &Path) -> Result<Self, String> {
-        let s = std::fs::read_to_string(run_dir.join("summary.json")).map_err(|e| format!("summary.json: {e}"))?;
+        let s = std::fs::read_to_string(run_dir.join("summary.json"))
+            .map_err(|e| format!("summary.json: {e}"))?;
         let summary = serde_json::from_str(&s).map_err(|e| format!("summary.json: {e}"))?;
-        let t = std::fs::read_to_string(run_dir.join("timeseries.csv")).map_err(|e| format!("timeseries.csv: {e}"))?;
+        let t = std::fs::read_to_string(run_dir.join("timeseries.csv"))
+            .map_err(|e| format!("timeseries.csv: {e}"))?;
         let series = Table::parse(&t).map_err(|e| format!("timeseries.csv: {e}"))?;
         Ok(Self { summary, series })
     }
@@ -108,8 +115,16 @@ impl CaseData {
         let late_d = &d[half.min(d.len())..];
         let (d_min, d_max) = late_d
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-        let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            });
+        let mean = |v: &[f64]| {
+            if v.is_empty() {
+                f64::NAN
+            } else {
+                v.iter().sum::<f64>() / v.len() as f64
+            }
+        };
         let failed = !s["error"].is_null();
         let regime = if failed {
             "failed".to_string()
@@ -118,7 +133,11 @@ impl CaseData {
         };
         let frequency = num(&s["frequency"]);
         let rate = case.resolved_rate();
-        let jeffery_r = if regime == "tumbling" { jeffery_r(rate, frequency) } else { f64::NAN };
+        let jeffery_r = if regime == "tumbling" {
+            jeffery_r(rate, frequency)
+        } else {
+            f64::NAN
+        };
         let cls = &s["classification"];
         let mf = &s["bilayer_marker_frequency"];
         let membrane_frequency = mean(
@@ -128,21 +147,36 @@ impl CaseData {
         );
         let finite_or_nan = |v: f64| if v.is_finite() { v } else { f64::NAN };
         let mut q = BTreeMap::new();
-        q.insert("tumbling", Value::Num(if regime == "tumbling" { 1.0 } else { 0.0 }));
+        q.insert(
+            "tumbling",
+            Value::Num(if regime == "tumbling" { 1.0 } else { 0.0 }),
+        );
         q.insert("regime", Value::Str(regime));
         q.insert("frequency", Value::Num(frequency));
         q.insert("jeffery_r", Value::Num(jeffery_r));
         q.insert("theta_mean", Value::Num(num(&cls["mean_theta_over_pi"])));
-        q.insert("theta_amplitude", Value::Num(num(&cls["amplitude_over_pi"])));
+        q.insert(
+            "theta_amplitude",
+            Value::Num(num(&cls["amplitude_over_pi"])),
+        );
         q.insert("theta_drift", Value::Num(num(&cls["drift_per_strain"])));
-        q.insert("theta_final", Value::Num(theta.last().copied().unwrap_or(f64::NAN)));
+        q.insert(
+            "theta_final",
+            Value::Num(theta.last().copied().unwrap_or(f64::NAN)),
+        );
         q.insert("half_turns", Value::Num(half_turns(&theta) as f64));
         q.insert("d_mean", Value::Num(mean(late_d)));
-        q.insert("d_amplitude", Value::Num(finite_or_nan(0.5 * (d_max - d_min))));
+        q.insert(
+            "d_amplitude",
+            Value::Num(finite_or_nan(0.5 * (d_max - d_min))),
+        );
         q.insert("d_min", Value::Num(finite_or_nan(d_min)));
         q.insert("d_max", Value::Num(finite_or_nan(d_max)));
         q.insert("d_final", Value::Num(d.last().copied().unwrap_or(f64::NAN)));
-        q.insert("max_sliding", Value::Num(col("max_sliding").into_iter().fold(f64::NAN, f64::max)));
+        q.insert(
+            "max_sliding",
+            Value::Num(col("max_sliding").into_iter().fold(f64::NAN, f64::max)),
+        );
         q.insert("area_drift", Value::Num(num(&s["area_drift"])));
         q.insert("volume_drift", Value::Num(num(&s["volume_drift"])));
         q.insert("t_end", Value::Num(t.last().copied().unwrap_or(f64::NAN)));
@@ -152,7 +186,11 @@ impl CaseData {
         q.insert("ca", Value::Num(rate));
         q.insert(
             "cf_star",
-            Value::Num(if case.resolved.model.kind.is_double_layer() { case.resolved.model.friction } else { f64::NAN }),
+            Value::Num(if case.resolved.model.kind.is_double_layer() {
+                case.resolved.model.friction
+            } else {
+                f64::NAN
+            }),
         );
         q.insert("level", Value::Num(case.resolved.shape.level as f64));
         q.insert("membrane_frequency", Value::Num(membrane_frequency));

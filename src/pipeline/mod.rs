@@ -100,7 +100,8 @@ pub fn estimate_seconds(p: &Pipeline, case: &CaseDef) -> Option<f64> {
     let kind = format!("{:?}", case.resolved.model.kind);
     let per_step = *cost.seconds_per_step.get(&level)?.get(&model_name(&kind))?;
     let end = case.resolved.end;
-    let steps = (end / case.resolved.steps.max_step).max(case.resolved_rate().abs() * end / cost.strain_per_step);
+    let steps = (end / case.resolved.steps.max_step)
+        .max(case.resolved_rate().abs() * end / cost.strain_per_step);
     Some(per_step * steps)
 }
 
@@ -131,7 +132,11 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
     let mut s = String::new();
     let mut total = 0.0;
     let mut unknown = 0;
-    s += &format!("profile {}: {}\n", o.profile, p.profile(&o.profile)?.description);
+    s += &format!(
+        "profile {}: {}\n",
+        o.profile,
+        p.profile(&o.profile)?.description
+    );
     for (study, cases) in resolve(p, o)? {
         s += &format!("\n{study}: {}\n", p.study(&study)?.title);
         s += &format!(
@@ -156,9 +161,17 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
                 c.resolved.shape.level,
                 m.viscosity_ratio,
                 c.resolved_rate(),
-                if m.kind.is_double_layer() { format!("{:.3e}", m.friction) } else { "-".into() },
+                if m.kind.is_double_layer() {
+                    format!("{:.3e}", m.friction)
+                } else {
+                    "-".into()
+                },
                 expr::format_number(c.resolved.end),
-                if missing { est.map(fmt_duration).unwrap_or("unknown".into()) } else { "-".into() },
+                if missing {
+                    est.map(fmt_duration).unwrap_or("unknown".into())
+                } else {
+                    "-".into()
+                },
                 status_word(&st)
             );
         }
@@ -166,7 +179,11 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
     s += &format!(
         "\nestimated cost of the missing cases: {} on one job{} (from [cost] in {}: {})\n",
         fmt_duration(total),
-        if unknown > 0 { format!(", plus {unknown} without a cost figure") } else { String::new() },
+        if unknown > 0 {
+            format!(", plus {unknown} without a cost figure")
+        } else {
+            String::new()
+        },
         p.path.display(),
         p.file.cost.source
     );
@@ -179,7 +196,11 @@ pub fn fmt_duration(s: f64) -> String {
         return "?".into();
     }
     if s >= 3600.0 {
-        format!("{} h {:02} min", (s / 3600.0) as u64, ((s % 3600.0) / 60.0) as u64)
+        format!(
+            "{} h {:02} min",
+            (s / 3600.0) as u64,
+            ((s % 3600.0) / 60.0) as u64
+        )
     } else if s >= 60.0 {
         format!("{} min", (s / 60.0).round() as u64)
     } else {
@@ -241,7 +262,9 @@ impl Board {
         let running: f64 = self
             .running
             .iter()
-            .map(|(id, (t, end, _))| self.estimates.get(id).copied().unwrap_or(0.0) * (1.0 - t / end).max(0.0))
+            .map(|(id, (t, end, _))| {
+                self.estimates.get(id).copied().unwrap_or(0.0) * (1.0 - t / end).max(0.0)
+            })
             .sum();
         (queued + running) / self.jobs as f64
     }
@@ -279,7 +302,10 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
         match o.cache.status(c) {
             Status::Complete(_) if !o.force => {}
             Status::Corrupt(why) => {
-                eprintln!("warning: {}: cache entry not used ({why}); recomputing", c.id());
+                eprintln!(
+                    "warning: {}: cache entry not used ({why}); recomputing",
+                    c.id()
+                );
                 o.cache.remove(c)?;
                 todo.push(c);
             }
@@ -294,12 +320,19 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
         return Ok(());
     }
     let jobs = o.jobs.clamp(1, todo.len());
-    let threads = (std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) / jobs).max(1);
+    let threads = (std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        / jobs)
+        .max(1);
     let board = Mutex::new(Board {
         total: todo.len(),
         done: 0,
         running: BTreeMap::new(),
-        estimates: todo.iter().map(|c| (c.id(), estimate_seconds(p, c).unwrap_or(0.0))).collect(),
+        estimates: todo
+            .iter()
+            .map(|c| (c.id(), estimate_seconds(p, c).unwrap_or(0.0)))
+            .collect(),
         started: Instant::now(),
         terminal: std::io::stderr().is_terminal(),
         jobs,
@@ -314,7 +347,10 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| {
-                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a thread pool");
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("a thread pool");
                 loop {
                     let k = {
                         let mut n = next.lock().unwrap();
@@ -329,13 +365,15 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
                     {
                         let mut b = board.lock().unwrap();
                         let est = b.estimates.remove(&id).unwrap_or(0.0);
-                        b.running.insert(id.clone(), (0.0, c.resolved.end, String::new()));
+                        b.running
+                            .insert(id.clone(), (0.0, c.resolved.end, String::new()));
                         b.estimates.insert(id.clone(), est);
                         b.show(&id, "starting");
                     }
                     let mut log = |pr: &crate::scene::Progress| {
                         let mut b = board.lock().unwrap();
-                        b.running.insert(id.clone(), (pr.time, pr.end, pr.line.to_string()));
+                        b.running
+                            .insert(id.clone(), (pr.time, pr.end, pr.line.to_string()));
                         b.show(&id, pr.line);
                     };
                     let result = pool.install(|| o.cache.compute(c, &mut log));
@@ -346,7 +384,11 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
                     match result {
                         Ok(m) => {
                             let what = match &m.error {
-                                None => format!("finished: {} steps, {}", m.steps, fmt_duration(m.wall_s)),
+                                None => format!(
+                                    "finished: {} steps, {}",
+                                    m.steps,
+                                    fmt_duration(m.wall_s)
+                                ),
                                 Some(e) => format!("FAILED (cached as a result): {e}"),
                             };
                             b.show(&id, &what);
@@ -377,11 +419,19 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
 fn table1_friction(p: &Pipeline, study: &str) -> f64 {
     let mut point = p.file.studies[study].point;
     point.friction_factor = None;
-    point.derive(&p.file.constants).map(|d| d.friction).unwrap_or(f64::NAN)
+    point
+        .derive(&p.file.constants)
+        .map(|d| d.friction)
+        .unwrap_or(f64::NAN)
 }
 
 /// Evaluates and (when `draw`) renders a study from the cache.
-fn finish_study(p: &Pipeline, o: &Options, st: &StudyState, draw: bool) -> (Vec<CheckRow>, Vec<FigureOutcome>) {
+fn finish_study(
+    p: &Pipeline,
+    o: &Options,
+    st: &StudyState,
+    draw: bool,
+) -> (Vec<CheckRow>, Vec<FigureOutcome>) {
     let study = &p.file.studies[&st.name];
     let rows: Vec<CheckRow> = study
         .checks
@@ -393,11 +443,18 @@ fn finish_study(p: &Pipeline, o: &Options, st: &StudyState, draw: bool) -> (Vec<
         // profile does not run is reported as missing it, never drawn partial.
         let names = case::case_names(study);
         let levels: Vec<usize> = st.cases.iter().map(|c| c.resolved.shape.level).collect();
-        let (lo, hi) = (levels.iter().min().copied().unwrap_or(0), levels.iter().max().copied().unwrap_or(0));
+        let (lo, hi) = (
+            levels.iter().min().copied().unwrap_or(0),
+            levels.iter().max().copied().unwrap_or(0),
+        );
         let note = format!(
             "rbcflow, profile {}: N = {}.",
             o.profile,
-            if lo == hi { lo.to_string() } else { format!("{lo}-{hi}") }
+            if lo == hi {
+                lo.to_string()
+            } else {
+                format!("{lo}-{hi}")
+            }
         );
         let d = figures::StudyData {
             cases: &st.cases,
@@ -448,7 +505,14 @@ fn evaluate_all(
         figs.extend(f);
         states.push(st);
     }
-    Ok((Outcome { rows, figures: figs }, states, first_error))
+    Ok((
+        Outcome {
+            rows,
+            figures: figs,
+        },
+        states,
+        first_error,
+    ))
 }
 
 /// `rbcflow run`: computes the missing cases, renders the figures, evaluates the checks
@@ -463,7 +527,10 @@ pub fn run(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
     report::write(p, o, &states, &out.rows, &figs)?;
     match error {
         Some(e) => Err(e),
-        None => Ok(Outcome { rows: out.rows, figures: figs }),
+        None => Ok(Outcome {
+            rows: out.rows,
+            figures: figs,
+        }),
     }
 }
 
@@ -472,8 +539,16 @@ fn schematics(dir: &Path) -> Vec<FigureOutcome> {
     let mut out = Vec::new();
     type Draw = fn(&Path, &Path) -> Result<(), crate::plot::PlotError>;
     let list: [(&str, &str, Draw); 2] = [
-        ("fig01", "The four membrane models (schematic)", crate::plot::fig01_models),
-        ("fig08", "The shear-flow frame and the angles theta and phi (schematic)", crate::plot::fig08_shear_frame),
+        (
+            "fig01",
+            "The four membrane models (schematic)",
+            crate::plot::fig01_models,
+        ),
+        (
+            "fig08",
+            "The shear-flow frame and the angles theta and phi (schematic)",
+            crate::plot::fig08_shear_frame,
+        ),
     ];
     for (id, title, draw) in list {
         let (png, svg) = (dir.join(format!("{id}.png")), dir.join(format!("{id}.svg")));
@@ -482,7 +557,11 @@ fn schematics(dir: &Path) -> Vec<FigureOutcome> {
             id: id.into(),
             title: title.into(),
             caption: "Schematic (paper figures 1 and 8).".into(),
-            files: if r.is_ok() { vec![png, svg] } else { Vec::new() },
+            files: if r.is_ok() {
+                vec![png, svg]
+            } else {
+                Vec::new()
+            },
             missing: Vec::new(),
             error: r.err().map(|e| e.to_string()),
         });
@@ -508,7 +587,9 @@ pub fn check(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
 
 /// `rbcflow case ID`: computes one case (`study/case` at the profile) into the cache.
 pub fn run_case(p: &Pipeline, o: &Options, id: &str) -> Result<cache::Manifest, PipelineError> {
-    let (study, name) = id.split_once('/').ok_or_else(|| p.err("case", format!("{id:?} is not study/case")))?;
+    let (study, name) = id
+        .split_once('/')
+        .ok_or_else(|| p.err("case", format!("{id:?} is not study/case")))?;
     let cases = case::resolve_study(p, &o.profile, study)?;
     let c = cases.iter().find(|c| c.name == name).ok_or_else(|| {
         p.err(
@@ -516,11 +597,22 @@ pub fn run_case(p: &Pipeline, o: &Options, id: &str) -> Result<cache::Manifest, 
             format!(
                 "study {study:?} has no case {name:?} at profile {:?} (its cases: {})",
                 o.profile,
-                cases.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")
+                cases
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         )
     })?;
-    compute_missing(p, &Options { studies: vec![study.into()], ..o.clone() }, std::slice::from_ref(c))?;
+    compute_missing(
+        p,
+        &Options {
+            studies: vec![study.into()],
+            ..o.clone()
+        },
+        std::slice::from_ref(c),
+    )?;
     match o.cache.status(c) {
         Status::Complete(m) => Ok(m),
         other => Err(PipelineError::Io {

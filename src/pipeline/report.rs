@@ -43,11 +43,21 @@ fn escape(s: &str) -> String {
 }
 
 /// Writes `REPORT.md` and `checks.json`.
-pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow], figs: &[FigureOutcome]) -> Result<(), PipelineError> {
+pub fn write(
+    p: &Pipeline,
+    o: &Options,
+    states: &[StudyState],
+    rows: &[CheckRow],
+    figs: &[FigureOutcome],
+) -> Result<(), PipelineError> {
     let mut s = String::new();
     let prof = p.profile(&o.profile)?;
     let count = |f: &dyn Fn(&CheckRow) -> bool| rows.iter().filter(|r| f(r)).count();
-    let _ = writeln!(s, "# rbcflow reproduction report: profile `{}`\n", o.profile);
+    let _ = writeln!(
+        s,
+        "# rbcflow reproduction report: profile `{}`\n",
+        o.profile
+    );
     let _ = writeln!(
         s,
         "Puthumana et al., JFM 979 A44 (2024), reproduced by `rbcflow run --profile {}` from `{}` (physics version {}). {}\n",
@@ -69,7 +79,11 @@ pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow]
     let _ = writeln!(s, "Verdicts: **holds**: the paper's statement comes out of our solver; *differs, as recorded*: it does not, and the reason is stated; **FAILS**: expected to hold and does not. A check is never loosened to pass.\n");
     for st in states {
         let study = &p.file.studies[&st.name];
-        let _ = writeln!(s, "## {}: {} (paper section {})\n", st.name, study.title, study.section);
+        let _ = writeln!(
+            s,
+            "## {}: {} (paper section {})\n",
+            st.name, study.title, study.section
+        );
         if let Some(c) = st.cases.first() {
             let d = &c.derived;
             let _ = writeln!(
@@ -93,7 +107,11 @@ pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow]
             if !f.files.is_empty() {
                 let _ = writeln!(s, "![{}]({}.png)\n", f.id, f.id);
             } else if !f.missing.is_empty() {
-                let _ = writeln!(s, "**Not drawn: cases missing from the cache: {}.**\n", f.missing.join(", "));
+                let _ = writeln!(
+                    s,
+                    "**Not drawn: cases missing from the cache: {}.**\n",
+                    f.missing.join(", ")
+                );
             } else if let Some(e) = &f.error {
                 let _ = writeln!(s, "**Not drawn: {e}.**\n");
             }
@@ -102,7 +120,11 @@ pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow]
         let _ = writeln!(s, "### Checks\n");
         let _ = writeln!(s, "| id | the paper (line) | measured | expectation | verdict | note |\n|---|---|---|---|---|---|");
         for r in rows.iter().filter(|r| r.study == st.name) {
-            let measured: Vec<String> = r.measured.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            let measured: Vec<String> = r
+                .measured
+                .iter()
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect();
             let _ = writeln!(
                 s,
                 "| `{}` | {} (L{}) | {}{} | {} | {} | {} |",
@@ -110,7 +132,9 @@ pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow]
                 escape(&r.statement),
                 r.paper_line,
                 escape(&measured.join(", ")),
-                r.tolerance.map(|t| format!("; tol = {t}")).unwrap_or_default(),
+                r.tolerance
+                    .map(|t| format!("; tol = {t}"))
+                    .unwrap_or_default(),
                 r.expectation.word(),
                 verdict_cell(r),
                 escape(r.note.as_deref().unwrap_or(""))
@@ -121,7 +145,11 @@ pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow]
         for c in &st.cases {
             let m = &c.resolved.model;
             let (status, steps, wall) = match st.manifests.get(&c.name) {
-                Some(man) => (man.status.clone(), man.steps.to_string(), fmt_duration(man.wall_s)),
+                Some(man) => (
+                    man.status.clone(),
+                    man.steps.to_string(),
+                    fmt_duration(man.wall_s),
+                ),
                 None => ("missing".into(), "-".into(), "-".into()),
             };
             let regime = st.quantities[&c.name]
@@ -139,7 +167,11 @@ pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow]
                 c.resolved.shape.level,
                 m.viscosity_ratio,
                 c.resolved_rate(),
-                if m.kind.is_double_layer() { format!("{:.3e}", m.friction) } else { "-".into() },
+                if m.kind.is_double_layer() {
+                    format!("{:.3e}", m.friction)
+                } else {
+                    "-".into()
+                },
                 c.resolved.end,
                 status,
                 steps,
@@ -151,14 +183,25 @@ pub fn write(p: &Pipeline, o: &Options, states: &[StudyState], rows: &[CheckRow]
     }
     let others: Vec<&FigureOutcome> = figs
         .iter()
-        .filter(|f| !states.iter().any(|st| p.file.studies[&st.name].figures.iter().any(|x| x.id == f.id)))
+        .filter(|f| {
+            !states.iter().any(|st| {
+                p.file.studies[&st.name]
+                    .figures
+                    .iter()
+                    .any(|x| x.id == f.id)
+            })
+        })
         .collect();
     if !others.is_empty() {
         let _ = writeln!(s, "## Schematics\n");
         for f in others {
             let _ = writeln!(s, "### {}: {}\n", f.id, f.title);
             if f.files.is_empty() {
-                let _ = writeln!(s, "**Not drawn: {}.**\n", f.error.as_deref().unwrap_or("unknown error"));
+                let _ = writeln!(
+                    s,
+                    "**Not drawn: {}.**\n",
+                    f.error.as_deref().unwrap_or("unknown error")
+                );
             } else {
                 let _ = writeln!(s, "![{}]({}.png)\n", f.id, f.id);
             }

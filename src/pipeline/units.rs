@@ -135,7 +135,10 @@ impl Point {
                 ))
             }
             (PointFlow::Shear, None, None) => {
-                return Err(("shear_stress_Pa".into(), "missing (give it or rate_per_s)".into()))
+                return Err((
+                    "shear_stress_Pa".into(),
+                    "missing (give it or rate_per_s)".into(),
+                ))
             }
             (_, Some(_), _) => {
                 return Err((
