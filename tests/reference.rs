@@ -296,6 +296,59 @@ fn free_quasi_sphere_from_the_discocyte_is_prolate() {
 }
 
 #[test]
+fn prolate_quasi_sphere_takes_the_chosen_long_axis() {
+    // The discocyte's axis is z; its plane is (x, y). The free relaxation lets the mesh
+    // pick the long axis in that plane; `ProlateY` holds the shape axisymmetric about y.
+    let (shape, quad) = build(ShapeKind::Biconcave, 2);
+    let t = std::time::Instant::now();
+    let params = QuasiSphereParams::paper(0.0).with_symmetry(Symmetry::ProlateY);
+    let q = relax(&quad, &shape.control, &params).unwrap();
+    println!("level 2, C0 = 0, prolate about y: {:.1} s", t.elapsed().as_secs_f64());
+    let (axes, dirs) = summary(&quad, &shape.control, &q);
+    check_constraints(&quad, &shape.control, &q);
+    check_energies(&q);
+    assert!(
+        axes[2] / axes[0] > 1.4 && axes[2] / axes[0] < 1.6,
+        "aspect {}",
+        axes[2] / axes[0]
+    );
+    assert!(axes[1] / axes[0] < 1.01, "not axisymmetric: {axes:?}");
+    assert!(dirs[2].y.abs() > 1.0 - 1e-6, "long axis along {:?}", dirs[2]);
+    // The same minimum as the free relaxation's, only oriented: the constraint holds
+    // what the free problem would do anyway, so its force is small against the bending
+    // force, and the bending energy is the free relaxation's (measured in docs/design.md).
+    let free = relax(
+        &quad,
+        &shape.control,
+        &QuasiSphereParams::paper(0.0).with_symmetry(Symmetry::Free),
+    )
+    .unwrap();
+    println!(
+        "bending: prolate about y {:.6}, free {:.6}",
+        q.report.bending, free.report.bending
+    );
+    assert!(
+        q.report.symmetry_force_ratio < 0.05,
+        "|F_s|/|F_H| = {}",
+        q.report.symmetry_force_ratio
+    );
+    assert!(
+        (q.report.bending / free.report.bending - 1.0).abs() < 1e-2,
+        "bending {} against the free {}",
+        q.report.bending,
+        free.report.bending
+    );
+}
+
+#[test]
+fn a_prolate_long_axis_off_the_discocyte_plane_is_rejected() {
+    let (shape, quad) = build(ShapeKind::Biconcave, 1);
+    let params = QuasiSphereParams::paper(0.0).with_symmetry(Symmetry::ProlateZ);
+    let e = relax(&quad, &shape.control, &params).unwrap_err().to_string();
+    assert!(e.contains("ProlateZ") && e.contains("plane"), "{e}");
+}
+
+#[test]
 fn a_sphere_with_the_volume_of_a_sphere_stays_put() {
     let (_, control, quad, params) = sphere_case(2);
     let v0 = params.reduced_volume;
@@ -353,8 +406,13 @@ fn measure_quasi_spheres() {
         .unwrap_or(0.0);
     let symmetry = match std::env::var("SYMMETRY").as_deref() {
         Ok("free") => Symmetry::Free,
+        Ok("prolate-x") => Symmetry::ProlateX,
+        Ok("prolate-y") => Symmetry::ProlateY,
+        Ok("prolate-z") => Symmetry::ProlateZ,
         Ok("axisymmetric") | Err(_) => Symmetry::Axisymmetric,
-        Ok(other) => panic!("SYMMETRY = {other:?}: allowed \"axisymmetric\" | \"free\""),
+        Ok(other) => panic!(
+            "SYMMETRY = {other:?}: allowed \"axisymmetric\" | \"free\" | \"prolate-x\" | \"prolate-y\" | \"prolate-z\""
+        ),
     };
     let (shape, quad) = build(ShapeKind::Biconcave, level);
     let t = std::time::Instant::now();

@@ -1,3 +1,4 @@
 //! File formats. Only this module (and the CLI) touches files.
 
+pub mod snapshot;
 pub mod vtu;

@@ -107,7 +107,7 @@
 
 use std::sync::Arc;
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::ModelError;
@@ -132,8 +132,56 @@ pub enum Symmetry {
     #[default]
     Axisymmetric,
     /// No symmetry constraint: from the discocyte the minimiser leaves the oblate saddle
-    /// for the prolate minimum (long axis in the discocyte's plane).
+    /// for the prolate minimum (long axis in the discocyte's plane, its direction there
+    /// picked by the mesh).
     Free,
+    /// The same moments held at zero about the coordinate axis `x` instead of the
+    /// discocyte's axis: the shape stays axisymmetric about `x` and relaxes to the prolate
+    /// minimum with its long axis along `x` (which must lie in the discocyte's plane). The
+    /// long axis is chosen, not left to the mesh.
+    ProlateX,
+    /// [`Symmetry::ProlateX`] about `y`.
+    ProlateY,
+    /// [`Symmetry::ProlateX`] about `z`.
+    ProlateZ,
+}
+
+impl Symmetry {
+    /// The coordinate axis a prolate relaxation is held axisymmetric about (`None` for the
+    /// axisymmetric-about-the-discocyte and free relaxations).
+    pub fn prolate_axis(self) -> Option<usize> {
+        match self {
+            Symmetry::Axisymmetric | Symmetry::Free => None,
+            Symmetry::ProlateX => Some(0),
+            Symmetry::ProlateY => Some(1),
+            Symmetry::ProlateZ => Some(2),
+        }
+    }
+}
+
+/// Largest `|cos|` between a prolate reference's long axis and the discocyte's axis: the
+/// long axis must lie in the discocyte's plane.
+const PROLATE_AXIS_TOL: f64 = 1e-6;
+
+/// The frame of the moments held at zero: the initial shape's own frame ([`symmetry_frame`])
+/// or, for a prolate relaxation about the coordinate axis `a`, the frame `(e3, a x e3, a)`
+/// whose third vector is `a` (so that the same moments make the shape axisymmetric about
+/// `a`). Errors if `a` is not in the plane of the initial shape (perpendicular to `e3`).
+fn constraint_frame(frame: &Matrix3<f64>, symmetry: Symmetry) -> Result<Matrix3<f64>, ModelError> {
+    let Some(k) = symmetry.prolate_axis() else {
+        return Ok(*frame);
+    };
+    let axis = Vector3::from_fn(|i, _| if i == k { 1.0 } else { 0.0 });
+    let e3 = frame.column(2).into_owned();
+    let c = axis.dot(&e3);
+    if c.abs() > PROLATE_AXIS_TOL {
+        return Err(ModelError::Invalid(format!(
+            "reference_symmetry = {:?}: the prolate long axis must lie in the plane of the initial shape, but it makes cos = {c:.3} with its symmetry axis ({:.3}, {:.3}, {:.3}); allowed: an axis perpendicular to it",
+            symmetry, e3.x, e3.y, e3.z
+        )));
+    }
+    let e2 = axis.cross(&e3);
+    Ok(Matrix3::from_columns(&[e3, e2, axis]))
 }
 
 /// Parameters of the quasi-sphere relaxation (moduli relative to the bending modulus,
@@ -302,8 +350,9 @@ pub struct QuasiSphereReport {
     /// The last stage's functional evaluated at the initial shape (compare with
     /// `final_energy`: the same functional).
     pub final_functional_at_initial: f64,
-    /// Symmetry frame `(e1, e2, e3)` of the initial shape ([`symmetry_frame`]; `e3` the
-    /// symmetry axis).
+    /// Frame `(e1, e2, e3)` of the moments `s_k` (`e3` the axis of symmetry they measure):
+    /// the initial shape's ([`symmetry_frame`]) or, for a prolate relaxation, the one whose
+    /// `e3` is the chosen long axis ([`Symmetry::ProlateX`]).
     pub frame: [[f64; 3]; 3],
     /// The six non-axisymmetric moments `s_k` of the result in that frame (module
     /// documentation; large for [`Symmetry::Free`], which does not constrain them).
@@ -857,8 +906,8 @@ pub fn relax(
     let v_start = reduced_volume(area0, crate::membrane::area::volume(quad, initial, None)?);
     let goal = volume_of(params.reduced_volume);
     let c0 = params.spontaneous_curvature;
-    let frame = symmetry_frame(quad, initial)?;
-    // Measures s_k for either symmetry; constrains them only if axisymmetric.
+    let frame = constraint_frame(&symmetry_frame(quad, initial)?, params.symmetry)?;
+    // Measures s_k for every symmetry; constrains them unless free.
     let moments = SymmetryPenalty::new(quad.clone(), &frame, area0, params.symmetry_modulus);
     let mut fun = Functional {
         helfrich: Helfrich::new(quad.clone(), 1.0, c0)?,
@@ -877,7 +926,7 @@ pub fn relax(
             },
             initial,
         )?,
-        symmetry: (params.symmetry == Symmetry::Axisymmetric).then(|| moments.clone()),
+        symmetry: (params.symmetry != Symmetry::Free).then(|| moments.clone()),
     };
     let hinv: Vec<f64> = a0.iter().flat_map(|a| [1.0 / a; 3]).collect();
     let mut x = flatten(initial);

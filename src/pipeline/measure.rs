@@ -1,5 +1,5 @@
 //! The measured quantities of a finished case, read from its outputs (`summary.json`,
-//! `timeseries.csv`): what check expressions and sweep panels refer to as
+//! `timeseries.csv`, the snapshots): what check expressions and sweep panels refer to as
 //! `case.quantity`.
 //!
 //! Windows: like [`crate::observe::classify`], the statistics of `theta` and `D` are over
@@ -10,9 +10,10 @@ use std::path::Path;
 
 use super::case::CaseDef;
 use super::expr::Value;
+use super::snapshots::{SampledState, SectionPlane};
 
 /// Every quantity, with its meaning (and unit).
-pub const QUANTITIES: [(&str, &str); 25] = [
+pub const QUANTITIES: [(&str, &str); 48] = [
     ("regime", "\"tumbling\" | \"tank-treading\" | \"undetermined\" (second half of the run, observe::classify) | \"failed\""),
     ("tumbling", "1 if the regime is tumbling, 0 otherwise"),
     ("frequency", "tumbling: full turns of theta per t*; tank-treading: swinging frequency (1/t*), 0 at a steady angle"),
@@ -38,6 +39,29 @@ pub const QUANTITIES: [(&str, &str); 25] = [
     ("cf_star", "friction C_f* = C_f R / eta_ext (double layers; NaN otherwise)"),
     ("level", "subdivision level N"),
     ("membrane_frequency", "rotation frequency of the bilayer markers about the centroid (turns per t*, mean of the three)"),
+    ("zmax_final", "z_max (R) at the last sample: the tip in z relative to the centroid"),
+    ("zmax_rel_final", "z_max/z_max(0) at the last sample"),
+    ("zmax_rel_t1", "z_max/z_max(0) at t* = 1 (interpolated; NaN if not reached)"),
+    ("zmax_rel_t3", "z_max/z_max(0) at t* = 3"),
+    ("zmax_rel_t6", "z_max/z_max(0) at t* = 6"),
+    ("zmax_rate_final", "|d(z_max/z_max(0))/dt| over the last t* of the run (per t*)"),
+    ("zmax_growth_3_6", "z_max(6)/z_max(3) - 1: stretching after t* = 3"),
+    ("energy_has_min", "1 if the energy W(t) falls below its initial value by more than 1 % before it rises (an interior minimum), 0 otherwise"),
+    ("energy_min_zmax", "z_max (R) at the smallest energy (NaN without an interior minimum)"),
+    ("energy_min_zmax_rel", "z_max/z_max(0) at the smallest energy (NaN without an interior minimum)"),
+    ("energy_at_zrel_1p5", "energy (mu_s R^2) where z_max/z_max(0) first reaches 1.5 (interpolated; NaN if never)"),
+    ("energy_final", "elastic energy W_BL + W_SC (mu_s R^2) at the last sample"),
+    ("bending_fraction_final", "bending energy / total elastic energy at the last sample"),
+    ("dimple_xy_0", "dimple depth 1 - h(centre)/max h of the (x, y) section across the initial symmetry axis, at t = 0 (observe::section::dimple_depth; NaN if the axis is not in the plane)"),
+    ("dimple_xy_last", "the same at the last snapshot"),
+    ("dimple_yz_0", "dimple depth of the (y, z) section at t = 0"),
+    ("dimple_yz_last", "the same at the last snapshot"),
+    ("sliding_yz_t1", "largest |v_BL - v_SC| (R/t*) along the (y, z) section through the centroid at t* = 1 (NaN without that snapshot)"),
+    ("sliding_yz_t2", "the same at t* = 2"),
+    ("sliding_yz_last", "the same at the last snapshot"),
+    ("sliding_xz_t1", "largest |v_BL - v_SC| along the (x, z) section at t* = 1"),
+    ("sliding_xy_t1", "largest |v_BL - v_SC| along the (x, y) section at t* = 1"),
+    ("area_change_max_last", "largest |A/A_ref - 1| of the elastic layer's local area over the surface at the last snapshot"),
 ];
 
 /// A time series table: column names (units stripped) and rows.
@@ -79,6 +103,22 @@ impl Table {
         Ok(Self { columns, rows })
     }
 
+    /// Appends the column `new` = column `of` divided by its first value (nothing if `of`
+    /// is absent or the table empty).
+    pub fn add_relative(&mut self, of: &str, new: &str) {
+        let Some(k) = self.columns.iter().position(|c| c == of) else {
+            return;
+        };
+        let Some(first) = self.rows.first().map(|r| r[k]) else {
+            return;
+        };
+        self.columns.push(new.to_string());
+        for r in &mut self.rows {
+            let v = r[k] / first;
+            r.push(v);
+        }
+    }
+
     /// The column `name`, or `None`.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let k = self.columns.iter().position(|c| c == name)?;
@@ -90,19 +130,34 @@ impl Table {
 #[derive(Clone, Debug)]
 pub struct CaseData {
     pub summary: serde_json::Value,
+    /// `timeseries.csv` with the derived column `zmax_rel = zmax / zmax(0)`.
     pub series: Table,
+    /// The sampled surface at `t = 0` and at the snapshots (empty when the scene has no
+    /// snapshots; [`super::snapshots`]).
+    pub states: Vec<SampledState>,
 }
 
 impl CaseData {
-    /// Reads `run/summary.json` and `run/timeseries.csv` of a cache entry.
-    pub fn load(run_dir: &Path) -> Result<Self, String> {
+    /// Reads `run/summary.json`, `run/timeseries.csv` and the snapshots of a cache entry
+    /// of `case`.
+    pub fn load(run_dir: &Path, case: &CaseDef) -> Result<Self, String> {
         let s = std::fs::read_to_string(run_dir.join("summary.json"))
             .map_err(|e| format!("summary.json: {e}"))?;
         let summary = serde_json::from_str(&s).map_err(|e| format!("summary.json: {e}"))?;
         let t = std::fs::read_to_string(run_dir.join("timeseries.csv"))
             .map_err(|e| format!("timeseries.csv: {e}"))?;
-        let series = Table::parse(&t).map_err(|e| format!("timeseries.csv: {e}"))?;
-        Ok(Self { summary, series })
+        let mut series = Table::parse(&t).map_err(|e| format!("timeseries.csv: {e}"))?;
+        series.add_relative("zmax", "zmax_rel");
+        let states = if case.resolved.snapshots.is_empty() {
+            Vec::new()
+        } else {
+            super::snapshots::load(run_dir, &case.resolved)?
+        };
+        Ok(Self {
+            summary,
+            series,
+            states,
+        })
     }
 
     /// Every quantity of [`QUANTITIES`].
@@ -194,9 +249,115 @@ impl CaseData {
         );
         q.insert("level", Value::Num(case.resolved.shape.level as f64));
         q.insert("membrane_frequency", Value::Num(membrane_frequency));
+        self.extension_quantities(case, &mut q);
         debug_assert_eq!(q.len(), QUANTITIES.len());
         q
     }
+}
+
+impl CaseData {
+    /// The elongation, energy and snapshot quantities (extension study; NaN where the run
+    /// has no such data).
+    fn extension_quantities(&self, case: &CaseDef, q: &mut BTreeMap<&'static str, Value>) {
+        let col = |n: &str| self.series.column(n).unwrap_or_default();
+        let (t, z, zr, e, eb) = (
+            col("t"),
+            col("zmax"),
+            col("zmax_rel"),
+            col("energy"),
+            col("energy_bending"),
+        );
+        let last = |v: &[f64]| v.last().copied().unwrap_or(f64::NAN);
+        q.insert("zmax_final", Value::Num(last(&z)));
+        q.insert("zmax_rel_final", Value::Num(last(&zr)));
+        let z_at = |tt: f64| interpolate(&t, &zr, tt);
+        q.insert("zmax_rel_t1", Value::Num(z_at(1.0)));
+        q.insert("zmax_rel_t3", Value::Num(z_at(3.0)));
+        q.insert("zmax_rel_t6", Value::Num(z_at(6.0)));
+        let t_end = last(&t);
+        q.insert(
+            "zmax_rate_final",
+            Value::Num((last(&zr) - z_at(t_end - 1.0)).abs()),
+        );
+        q.insert("zmax_growth_3_6", Value::Num(z_at(6.0) / z_at(3.0) - 1.0));
+        let (has_min, k_min) = interior_minimum(&e, 0.01);
+        q.insert("energy_has_min", Value::Num(if has_min { 1.0 } else { 0.0 }));
+        let at_min = |v: &[f64]| {
+            if has_min {
+                v.get(k_min).copied().unwrap_or(f64::NAN)
+            } else {
+                f64::NAN
+            }
+        };
+        q.insert("energy_min_zmax", Value::Num(at_min(&z)));
+        q.insert("energy_min_zmax_rel", Value::Num(at_min(&zr)));
+        q.insert(
+            "energy_at_zrel_1p5",
+            Value::Num(first_crossing(&zr, &e, 1.5)),
+        );
+        q.insert("energy_final", Value::Num(last(&e)));
+        q.insert("bending_fraction_final", Value::Num(last(&eb) / last(&e)));
+        let axis = case.resolved.shape.axis.index();
+        let first = self.states.first();
+        let last_snap = self.states.last().filter(|s| s.time > 0.0);
+        let dimple = |s: Option<&SampledState>, p: SectionPlane| {
+            s.map_or(f64::NAN, |s| s.dimple(p, axis))
+        };
+        q.insert("dimple_xy_0", Value::Num(dimple(first, SectionPlane::Xy)));
+        q.insert("dimple_xy_last", Value::Num(dimple(last_snap, SectionPlane::Xy)));
+        q.insert("dimple_yz_0", Value::Num(dimple(first, SectionPlane::Yz)));
+        q.insert("dimple_yz_last", Value::Num(dimple(last_snap, SectionPlane::Yz)));
+        let sliding = |s: Option<&SampledState>, p: SectionPlane| {
+            s.map_or(f64::NAN, |s| s.sliding_peak(p))
+        };
+        let at = |tt: f64| super::snapshots::at_time(&self.states, tt);
+        q.insert("sliding_yz_t1", Value::Num(sliding(at(1.0), SectionPlane::Yz)));
+        q.insert("sliding_yz_t2", Value::Num(sliding(at(2.0), SectionPlane::Yz)));
+        q.insert("sliding_yz_last", Value::Num(sliding(last_snap, SectionPlane::Yz)));
+        q.insert("sliding_xz_t1", Value::Num(sliding(at(1.0), SectionPlane::Xz)));
+        q.insert("sliding_xy_t1", Value::Num(sliding(at(1.0), SectionPlane::Xy)));
+        q.insert(
+            "area_change_max_last",
+            Value::Num(last_snap.map_or(f64::NAN, |s| s.area_change_max())),
+        );
+    }
+}
+
+/// `y` at `x = at` by linear interpolation in the increasing `x` (NaN outside).
+pub fn interpolate(x: &[f64], y: &[f64], at: f64) -> f64 {
+    x.windows(2)
+        .zip(y.windows(2))
+        .find(|(w, _)| w[0] <= at && at <= w[1] && w[1] > w[0])
+        .map_or(f64::NAN, |(w, v)| {
+            v[0] + (v[1] - v[0]) * (at - w[0]) / (w[1] - w[0])
+        })
+}
+
+/// `y` where `x` first reaches `level` (interpolated; NaN if never).
+pub fn first_crossing(x: &[f64], y: &[f64], level: f64) -> f64 {
+    x.windows(2)
+        .zip(y.windows(2))
+        .find(|(w, _)| (w[0] - level) * (w[1] - level) <= 0.0 && w[0] != w[1])
+        .map_or(f64::NAN, |(w, v)| {
+            v[0] + (v[1] - v[0]) * (level - w[0]) / (w[1] - w[0])
+        })
+}
+
+/// Whether `e` has an interior minimum: its smallest value lies below `e[0]` by more than
+/// `drop` relative and is followed by a rise of more than `drop` relative (not the last
+/// sample of a still-falling curve); with the index of the smallest value.
+pub fn interior_minimum(e: &[f64], drop: f64) -> (bool, usize) {
+    let Some((k, &m)) = e
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+    else {
+        return (false, 0);
+    };
+    let e0 = e[0];
+    let after = e[k..].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let scale = e0.abs().max(f64::MIN_POSITIVE);
+    ((e0 - m) / scale > drop && (after - m) / scale > drop, k)
 }
 
 impl CaseDef {
@@ -265,6 +426,23 @@ mod tests {
         assert_eq!(half_turns(&[0.0, 0.4, 0.6, 1.2, 1.6, 2.4]), 2);
         assert_eq!(half_turns(&[0.0, -0.2, 0.1]), 0);
         assert_eq!(half_turns(&[0.0, 1.7]), 2);
+    }
+
+    #[test]
+    fn interpolation_crossing_and_interior_minimum() {
+        let x = [0.0, 1.0, 2.0, 4.0];
+        let y = [1.0, 3.0, 2.0, 0.0];
+        assert_eq!(interpolate(&x, &y, 0.5), 2.0);
+        assert_eq!(interpolate(&x, &y, 3.0), 1.0);
+        assert!(interpolate(&x, &y, 5.0).is_nan());
+        // y at the first x reaching 1.5: between x = 1 and 2.
+        assert_eq!(first_crossing(&x, &y, 1.5), 2.5);
+        assert!(first_crossing(&x, &y, 9.0).is_nan());
+        // A dip and rise: interior; a monotone rise or a still-falling curve: none.
+        assert_eq!(interior_minimum(&[1.0, 0.9, 0.95, 2.0], 0.01), (true, 1));
+        assert!(!interior_minimum(&[1.0, 1.1, 2.0], 0.01).0);
+        assert!(!interior_minimum(&[1.0, 0.9, 0.8], 0.01).0);
+        assert!(!interior_minimum(&[1.0, 0.995, 2.0], 0.01).0);
     }
 
     #[test]

@@ -18,6 +18,7 @@ pub mod expr;
 pub mod figures;
 pub mod measure;
 pub mod report;
+pub mod snapshots;
 pub mod units;
 
 use std::collections::BTreeMap;
@@ -216,7 +217,7 @@ pub fn load_study(o: &Options, name: &str, cases: Vec<CaseDef>) -> StudyState {
     let mut manifests = BTreeMap::new();
     for c in &cases {
         let (d, q) = match o.cache.status(c) {
-            Status::Complete(m) => match CaseData::load(&o.cache.run_dir(c)) {
+            Status::Complete(m) => match CaseData::load(&o.cache.run_dir(c), c) {
                 Ok(d) => {
                     let q = d.quantities(c);
                     manifests.insert(c.name.clone(), m);

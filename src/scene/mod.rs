@@ -194,8 +194,11 @@ pub struct ModelSection {
     /// "initial" | "sphere" | "quasi-sphere" | "quasi-sphere-c0" (default "initial").
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference: Option<ReferenceKind>,
-    /// "axisymmetric" | "free": symmetry of a quasi-sphere reference's relaxation (default
-    /// "axisymmetric", the oblate branch; quasi-sphere references only).
+    /// "axisymmetric" | "free" | "prolate-x" | "prolate-y" | "prolate-z": symmetry of a
+    /// quasi-sphere reference's relaxation (default "axisymmetric", the oblate branch;
+    /// "free" the prolate minimum with its long axis where the mesh puts it; "prolate-A"
+    /// the prolate minimum with its long axis along A, which must lie in the discocyte's
+    /// plane; quasi-sphere references only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference_symmetry: Option<Symmetry>,
     /// Sliding between the layers (double layers; default true).

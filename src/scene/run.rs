@@ -1,5 +1,6 @@
 //! The scene runner: builds shape and model, integrates, samples the observables and writes
-//! `timeseries.csv`, `summary.json` and `snapshot_NNN.vtu` into the output directory.
+//! `timeseries.csv`, `summary.json`, `snapshot_NNN.vtu` and `snapshot_NNN.json` (the same
+//! state on the control points, [`crate::io::snapshot`]) into the output directory.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -10,6 +11,7 @@ use serde::Serialize;
 use serde_json::json;
 
 use super::{cache, Resolved, SceneError};
+use crate::io::snapshot::{write_json as write_snapshot_json, NodalSnapshot};
 use crate::io::vtu::{write_vtu, TriangleSurface};
 use crate::measures::Measures;
 use crate::membrane::incompressibility::nodal_areas;
@@ -102,6 +104,7 @@ fn write_snapshot(
         .zip(reference_areas)
         .map(|(a, a0)| a / a0 - 1.0)
         .collect();
+    let nodal_change = change.clone();
     let change = scalar(&change);
     let tension = ev.tension.as_deref().map(scalar);
     let points = to_arr(&s.points);
@@ -120,6 +123,18 @@ fn write_snapshot(
     }
     let file = File::create(path).map_err(io_err(path))?;
     write_vtu(&surf, BufWriter::new(file))?;
+    let nodal = NodalSnapshot {
+        time,
+        positions: state.positions.clone(),
+        bilayer_velocity: ev.bilayer_velocity.clone(),
+        cytoskeleton_velocity: ev.cytoskeleton_velocity.clone(),
+        area_change: nodal_change,
+    };
+    let json = path.with_extension("json");
+    let file = File::create(&json).map_err(io_err(&json))?;
+    let mut w = BufWriter::new(file);
+    write_snapshot_json(&nodal, &mut w)?;
+    w.flush().map_err(io_err(&json))?;
     Ok(())
 }
 

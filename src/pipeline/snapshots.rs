@@ -1,0 +1,199 @@
+//! A case's surface at its snapshot times (`run/snapshot_NNN.json`, [`crate::io::snapshot`])
+//! and at `t = 0` (the scene's initial shape), sampled on the limit surface, with the plane
+//! sections and the surface quantities the figures and checks use.
+//!
+//! Sections are taken through the centroid of the sampled points, in the coordinate
+//! planes `xy`, `xz`, `yz` ([`crate::observe::section`]). The sliding velocity along a
+//! section is `dv = v_BL - v_SC` (the paper's figure 5 caption); its scalar is `|dv|`
+//! signed by `dv . t` with `t` the section's counter-clockwise tangent (the paper does not
+//! say which scalar it plots).
+
+use std::path::Path;
+
+use crate::io::snapshot::{read_json, NodalSnapshot};
+use crate::mesh::Point;
+use crate::observe::section::{dimple_depth, plane_section, Plane, SectionLoop};
+use crate::sample::sample;
+use crate::scene::Resolved;
+use crate::surface::LoopSurface;
+
+/// Level of the sampled surface (the control mesh refined up to it): 10242 points, at which
+/// a section's chordal error is ~2e-4 R ([`crate::observe::section`]), below a line width.
+pub const SAMPLE_LEVEL: usize = 5;
+
+/// A coordinate plane of a section.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SectionPlane {
+    Xy,
+    Xz,
+    Yz,
+}
+
+impl SectionPlane {
+    /// `"xy"`, `"xz"`, `"yz"`.
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "xy" => Some(Self::Xy),
+            "xz" => Some(Self::Xz),
+            "yz" => Some(Self::Yz),
+            _ => None,
+        }
+    }
+
+    /// The in-plane axes `(u, v)` drawn as abscissa and ordinate, and the normal axis.
+    pub fn axes(self) -> (usize, usize, usize) {
+        match self {
+            Self::Xy => (0, 1, 2),
+            Self::Xz => (0, 2, 1),
+            Self::Yz => (1, 2, 0),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Xy => "xy",
+            Self::Xz => "xz",
+            Self::Yz => "yz",
+        }
+    }
+}
+
+/// The surface of a case at one time, sampled.
+#[derive(Clone, Debug)]
+pub struct SampledState {
+    pub time: f64,
+    pub points: Vec<Point>,
+    pub triangles: Vec<[usize; 3]>,
+    /// `v_BL - v_SC` at the points (zero at `t = 0`, where no velocity is stored).
+    pub sliding: Vec<Point>,
+    /// Nodal area change of the elastic layer, at the points (zero at `t = 0`).
+    pub area_change: Vec<f64>,
+    /// Centroid of the sample points.
+    pub centre: Point,
+}
+
+impl SampledState {
+    /// The section by the coordinate plane `plane` through the centroid: its loops, the
+    /// sliding velocity as their field 0.
+    pub fn section(&self, plane: SectionPlane) -> Result<Vec<SectionLoop>, String> {
+        let (_, _, n) = plane.axes();
+        plane_section(
+            &self.points,
+            &self.triangles,
+            &Plane::coordinate(self.centre, n),
+            &[&self.sliding],
+        )
+        .map_err(|e| e.to_string())
+    }
+
+    /// Largest `|v_BL - v_SC|` along the section by `plane` (NaN if it misses the surface).
+    pub fn sliding_peak(&self, plane: SectionPlane) -> f64 {
+        match self.section(plane) {
+            Ok(loops) => loops
+                .iter()
+                .flat_map(|l| l.fields[0].iter().map(|v| v.norm()))
+                .fold(f64::NAN, f64::max),
+            Err(_) => f64::NAN,
+        }
+    }
+
+    /// The dimple depth ([`dimple_depth`]) of the section by `plane` across the symmetry
+    /// axis `axis` (0, 1, 2), which must lie in the plane (NaN otherwise).
+    pub fn dimple(&self, plane: SectionPlane, axis: usize) -> f64 {
+        let (u, v, _) = plane.axes();
+        let along = if axis == u {
+            v
+        } else if axis == v {
+            u
+        } else {
+            return f64::NAN;
+        };
+        let unit = |k: usize| {
+            let mut e = Point::zeros();
+            e[k] = 1.0;
+            e
+        };
+        match self.section(plane) {
+            Ok(loops) if !loops.is_empty() => {
+                dimple_depth(&loops[0], &unit(along), &unit(axis), &self.centre, 400)
+                    .unwrap_or(f64::NAN)
+            }
+            _ => f64::NAN,
+        }
+    }
+
+    /// Largest `|A/A_ref - 1|` over the surface.
+    pub fn area_change_max(&self) -> f64 {
+        self.area_change.iter().fold(f64::NAN, |m, v| m.max(v.abs()))
+    }
+}
+
+/// Samples a snapshot (or the initial shape: velocities and area change zero) refined
+/// `refine` times.
+fn sampled(surface: &LoopSurface, snap: &NodalSnapshot, refine: usize) -> SampledState {
+    let s = sample(surface, &snap.positions, refine);
+    let dv: Vec<Point> = snap
+        .bilayer_velocity
+        .iter()
+        .zip(&snap.cytoskeleton_velocity)
+        .map(|(b, c)| b - c)
+        .collect();
+    let sliding = sample(surface, &dv, refine).points;
+    let area: Vec<Point> = snap
+        .area_change
+        .iter()
+        .map(|&a| Point::new(a, 0.0, 0.0))
+        .collect();
+    let area_change = sample(surface, &area, refine)
+        .points
+        .iter()
+        .map(|p| p.x)
+        .collect();
+    let centre = s.points.iter().sum::<Point>() / s.points.len() as f64;
+    SampledState {
+        time: snap.time,
+        points: s.points,
+        triangles: s.triangles,
+        sliding,
+        area_change,
+        centre,
+    }
+}
+
+/// The initial shape and every `snapshot_NNN.json` of `run_dir`, in time order. Cases
+/// without snapshots give the initial shape only.
+pub fn load(run_dir: &Path, scene: &Resolved) -> Result<Vec<SampledState>, String> {
+    let shape = scene.shape.build().map_err(|e| e.to_string())?;
+    let n = shape.control.len();
+    let initial = NodalSnapshot {
+        time: 0.0,
+        positions: shape.control.clone(),
+        bilayer_velocity: vec![Point::zeros(); n],
+        cytoskeleton_velocity: vec![Point::zeros(); n],
+        area_change: vec![0.0; n],
+    };
+    let refine = SAMPLE_LEVEL.saturating_sub(scene.shape.level);
+    let mut out = vec![sampled(&shape.surface, &initial, refine)];
+    for k in 0..scene.snapshots.len() {
+        let p = run_dir.join(format!("snapshot_{k:03}.json"));
+        let f = std::fs::File::open(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let snap = read_json(std::io::BufReader::new(f))
+            .map_err(|e| format!("{}: {e}", p.display()))?;
+        if snap.positions.len() != n {
+            return Err(format!(
+                "{}: {} control points, the scene's shape has {n}",
+                p.display(),
+                snap.positions.len()
+            ));
+        }
+        out.push(sampled(&shape.surface, &snap, refine));
+    }
+    Ok(out)
+}
+
+/// The state at time `t` (within `1e-6` relative), if sampled.
+pub fn at_time(states: &[SampledState], t: f64) -> Option<&SampledState> {
+    states
+        .iter()
+        .find(|s| (s.time - t).abs() <= 1e-6 * t.abs().max(1.0))
+}
