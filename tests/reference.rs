@@ -303,7 +303,10 @@ fn prolate_quasi_sphere_takes_the_chosen_long_axis() {
     let t = std::time::Instant::now();
     let params = QuasiSphereParams::paper(0.0).with_symmetry(Symmetry::ProlateY);
     let q = relax(&quad, &shape.control, &params).unwrap();
-    println!("level 2, C0 = 0, prolate about y: {:.1} s", t.elapsed().as_secs_f64());
+    println!(
+        "level 2, C0 = 0, prolate about y: {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
     let (axes, dirs) = summary(&quad, &shape.control, &q);
     check_constraints(&quad, &shape.control, &q);
     check_energies(&q);
@@ -313,7 +316,11 @@ fn prolate_quasi_sphere_takes_the_chosen_long_axis() {
         axes[2] / axes[0]
     );
     assert!(axes[1] / axes[0] < 1.01, "not axisymmetric: {axes:?}");
-    assert!(dirs[2].y.abs() > 1.0 - 1e-6, "long axis along {:?}", dirs[2]);
+    assert!(
+        dirs[2].y.abs() > 1.0 - 1e-6,
+        "long axis along {:?}",
+        dirs[2]
+    );
     // The same minimum as the free relaxation's, only oriented: the constraint holds
     // what the free problem would do anyway, so its force is small against the bending
     // force, and the bending energy is the free relaxation's (measured in docs/design.md).
@@ -344,7 +351,9 @@ fn prolate_quasi_sphere_takes_the_chosen_long_axis() {
 fn a_prolate_long_axis_off_the_discocyte_plane_is_rejected() {
     let (shape, quad) = build(ShapeKind::Biconcave, 1);
     let params = QuasiSphereParams::paper(0.0).with_symmetry(Symmetry::ProlateZ);
-    let e = relax(&quad, &shape.control, &params).unwrap_err().to_string();
+    let e = relax(&quad, &shape.control, &params)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("ProlateZ") && e.contains("plane"), "{e}");
 }
 

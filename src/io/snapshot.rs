@@ -69,7 +69,10 @@ mod tests {
 
     #[test]
     fn round_trip_is_exact_and_bad_lengths_are_rejected() {
-        let p = vec![Point::new(0.1, -2.0 / 3.0, 1e-300), Point::new(1.0, 2.0, 3.0)];
+        let p = vec![
+            Point::new(0.1, -2.0 / 3.0, 1e-300),
+            Point::new(1.0, 2.0, 3.0),
+        ];
         let s = NodalSnapshot {
             time: 1.0 / 3.0,
             positions: p.clone(),

@@ -110,7 +110,11 @@ fn signed_area(points: &[Point], normal: &Point) -> f64 {
     }
     let c = points.iter().sum::<Point>() / n as f64;
     0.5 * (0..n)
-        .map(|k| (points[k] - c).cross(&(points[(k + 1) % n] - c)).dot(normal))
+        .map(|k| {
+            (points[k] - c)
+                .cross(&(points[(k + 1) % n] - c))
+                .dot(normal)
+        })
         .sum::<f64>()
 }
 
@@ -174,10 +178,7 @@ pub fn plane_section(
         // t from the end below to the end above is irrelevant: x is the same point.
         let t = d[i] / (d[i] - d[j]);
         let p = points[i] + (points[j] - points[i]) * t;
-        let f: Vec<Point> = fields
-            .iter()
-            .map(|v| v[i] + (v[j] - v[i]) * t)
-            .collect();
+        let f: Vec<Point> = fields.iter().map(|v| v[i] + (v[j] - v[i]) * t).collect();
         (p, f)
     };
     let mut used = vec![false; segments.len()];
@@ -270,7 +271,14 @@ pub fn dimple_depth(
     let hi = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let centre = thickness_at(lp, along, across, c.dot(along))?;
     let max = (1..samples)
-        .filter_map(|k| thickness_at(lp, along, across, lo + (hi - lo) * k as f64 / samples as f64))
+        .filter_map(|k| {
+            thickness_at(
+                lp,
+                along,
+                across,
+                lo + (hi - lo) * k as f64 / samples as f64,
+            )
+        })
         .fold(centre, f64::max);
     Some(1.0 - centre / max)
 }

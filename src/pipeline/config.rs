@@ -170,6 +170,16 @@ pub enum PanelKind {
     Timeseries,
     /// A measured quantity against another, one point per case, one series per group.
     Sweep,
+    /// The section of each case's surface by the coordinate plane `plane` through the
+    /// centroid at `time` (`t = 0`: the initial shape), equal axis scales.
+    Section,
+    /// The sliding speed along each case's section by `plane` (signed by its component
+    /// along the section's tangent) against the coordinate `x`, at each of `times` (marks
+    /// in the order line, dashed, points).
+    SectionField,
+    /// A shaded 3D view of the case's surface at `time`, coloured by the local area change
+    /// of the elastic layer over `range`, with a colour bar (one case per panel).
+    Surface,
 }
 
 /// `[[studies.NAME.figures.panels]]`.
@@ -179,8 +189,11 @@ pub struct PanelSpec {
     pub letter: Option<String>,
     pub title: Option<String>,
     pub kind: PanelKind,
-    /// Timeseries: a column (default `t`); sweep: a quantity.
+    /// Timeseries: a column (default `t`); sweep: a quantity; section-field: the
+    /// coordinate "x", "y" or "z" of the abscissa.
     pub x: Option<String>,
+    /// Timeseries: a column; sweep: a quantity; unused by the other kinds.
+    #[serde(default)]
     pub y: String,
     pub x_label: String,
     pub y_label: String,
@@ -197,6 +210,18 @@ pub struct PanelSpec {
     pub ref_lines: Vec<RefLineSpec>,
     /// Draw the legend (default true; off when another panel has the same series).
     pub legend: Option<bool>,
+    /// Section panels: "xy", "xz" or "yz".
+    pub plane: Option<String>,
+    /// Section and surface panels: the time (t*; 0 or a snapshot time of the cases).
+    pub time: Option<f64>,
+    /// Section-field panels: the snapshot times drawn.
+    pub times: Option<Vec<f64>>,
+    /// Surface panels: the colour range `[min, max]` of the area change.
+    pub range: Option<[f64; 2]>,
+    /// Fixed axis ranges `[min, max]` (default: fitted to the data), e.g. the same for
+    /// every panel of a figure of sections.
+    pub x_range: Option<[f64; 2]>,
+    pub y_range: Option<[f64; 2]>,
 }
 
 /// `series = [{ cases = "capsule" }, { cases = "vesicle_capsule_cf*", label = "VC" }]`.
@@ -208,6 +233,8 @@ pub struct SeriesSpec {
     pub label: Option<String>,
     /// "line" (default), "dashed", "points", "line-points".
     pub mark: Option<String>,
+    /// Timeseries: this series' column instead of the panel's `y` (e.g. a part of it).
+    pub y: Option<String>,
 }
 
 /// A vertical reference line: at `x`, or at the study point's derived `friction`.
@@ -564,6 +591,9 @@ impl Pipeline {
                             ));
                         }
                     }
+                }
+                if let Err(m) = super::shape_figures::check_panel(p, &names) {
+                    return Err(self.err(pk.clone(), m));
                 }
                 if p.kind == PanelKind::Sweep {
                     for q in [p.x.as_deref().unwrap_or(""), p.y.as_str()] {

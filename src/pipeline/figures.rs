@@ -150,20 +150,35 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
             Axis::linear(label)
         }
     };
-    let mut panel = Panel::new(axis(&p.x_label, p.x_log), axis(&p.y_label, p.y_log))
-        .legend(p.legend.unwrap_or(true));
+    let ranged = |a: Axis, r: Option<[f64; 2]>| match r {
+        Some([lo, hi]) => a.range(lo, hi),
+        None => a,
+    };
+    let mut panel = Panel::new(
+        ranged(axis(&p.x_label, p.x_log), p.x_range),
+        ranged(axis(&p.y_label, p.y_log), p.y_range),
+    )
+    .legend(p.legend.unwrap_or(true));
     if let Some(l) = &p.letter {
         panel = panel.letter(l.clone());
     }
     if let Some(t) = &p.title {
         panel = panel.title(t.clone());
     }
+    match p.kind {
+        PanelKind::Section => return super::shape_figures::section_panel(p, all_names, d, panel),
+        PanelKind::SectionField => {
+            return super::shape_figures::section_field_panel(p, all_names, d, panel)
+        }
+        PanelKind::Surface => return super::shape_figures::surface_panel(p, all_names, d, panel),
+        _ => {}
+    }
     for s in &p.series {
         let names = match_cases(all_names, &s.cases);
         let default_mark = match (p.kind, p.jeffery) {
             (PanelKind::Timeseries, true) => Mark::Points,
             (PanelKind::Timeseries, false) => Mark::Line,
-            (PanelKind::Sweep, _) => Mark::LinePoints,
+            _ => Mark::LinePoints,
         };
         let mark = s
             .mark
@@ -180,10 +195,11 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
                         .series
                         .column(xc)
                         .ok_or_else(|| format!("no column {xc:?} in timeseries.csv"))?;
+                    let yc = s.y.as_deref().unwrap_or(&p.y);
                     let ys = data
                         .series
-                        .column(&p.y)
-                        .ok_or_else(|| format!("no column {:?} in timeseries.csv", p.y))?;
+                        .column(yc)
+                        .ok_or_else(|| format!("no column {yc:?} in timeseries.csv"))?;
                     let color = model_color(case.resolved.model.kind);
                     let label = s.label.clone().unwrap_or_else(|| case.label.clone());
                     panel = panel.series(
@@ -197,7 +213,7 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
                     }
                 }
             }
-            PanelKind::Sweep => {
+            _ => {
                 let xq = p.x.as_deref().expect("checked: a sweep has x");
                 let mut pts: Vec<(f64, f64)> = names
                     .iter()

@@ -281,7 +281,10 @@ impl CaseData {
         );
         q.insert("zmax_growth_3_6", Value::Num(z_at(6.0) / z_at(3.0) - 1.0));
         let (has_min, k_min) = interior_minimum(&e, 0.01);
-        q.insert("energy_has_min", Value::Num(if has_min { 1.0 } else { 0.0 }));
+        q.insert(
+            "energy_has_min",
+            Value::Num(if has_min { 1.0 } else { 0.0 }),
+        );
         let at_min = |v: &[f64]| {
             if has_min {
                 v.get(k_min).copied().unwrap_or(f64::NAN)
@@ -300,22 +303,41 @@ impl CaseData {
         let axis = case.resolved.shape.axis.index();
         let first = self.states.first();
         let last_snap = self.states.last().filter(|s| s.time > 0.0);
-        let dimple = |s: Option<&SampledState>, p: SectionPlane| {
-            s.map_or(f64::NAN, |s| s.dimple(p, axis))
-        };
+        let dimple =
+            |s: Option<&SampledState>, p: SectionPlane| s.map_or(f64::NAN, |s| s.dimple(p, axis));
         q.insert("dimple_xy_0", Value::Num(dimple(first, SectionPlane::Xy)));
-        q.insert("dimple_xy_last", Value::Num(dimple(last_snap, SectionPlane::Xy)));
+        q.insert(
+            "dimple_xy_last",
+            Value::Num(dimple(last_snap, SectionPlane::Xy)),
+        );
         q.insert("dimple_yz_0", Value::Num(dimple(first, SectionPlane::Yz)));
-        q.insert("dimple_yz_last", Value::Num(dimple(last_snap, SectionPlane::Yz)));
-        let sliding = |s: Option<&SampledState>, p: SectionPlane| {
-            s.map_or(f64::NAN, |s| s.sliding_peak(p))
-        };
+        q.insert(
+            "dimple_yz_last",
+            Value::Num(dimple(last_snap, SectionPlane::Yz)),
+        );
+        let sliding =
+            |s: Option<&SampledState>, p: SectionPlane| s.map_or(f64::NAN, |s| s.sliding_peak(p));
         let at = |tt: f64| super::snapshots::at_time(&self.states, tt);
-        q.insert("sliding_yz_t1", Value::Num(sliding(at(1.0), SectionPlane::Yz)));
-        q.insert("sliding_yz_t2", Value::Num(sliding(at(2.0), SectionPlane::Yz)));
-        q.insert("sliding_yz_last", Value::Num(sliding(last_snap, SectionPlane::Yz)));
-        q.insert("sliding_xz_t1", Value::Num(sliding(at(1.0), SectionPlane::Xz)));
-        q.insert("sliding_xy_t1", Value::Num(sliding(at(1.0), SectionPlane::Xy)));
+        q.insert(
+            "sliding_yz_t1",
+            Value::Num(sliding(at(1.0), SectionPlane::Yz)),
+        );
+        q.insert(
+            "sliding_yz_t2",
+            Value::Num(sliding(at(2.0), SectionPlane::Yz)),
+        );
+        q.insert(
+            "sliding_yz_last",
+            Value::Num(sliding(last_snap, SectionPlane::Yz)),
+        );
+        q.insert(
+            "sliding_xz_t1",
+            Value::Num(sliding(at(1.0), SectionPlane::Xz)),
+        );
+        q.insert(
+            "sliding_xy_t1",
+            Value::Num(sliding(at(1.0), SectionPlane::Xy)),
+        );
         q.insert(
             "area_change_max_last",
             Value::Num(last_snap.map_or(f64::NAN, |s| s.area_change_max())),
@@ -347,11 +369,7 @@ pub fn first_crossing(x: &[f64], y: &[f64], level: f64) -> f64 {
 /// `drop` relative and is followed by a rise of more than `drop` relative (not the last
 /// sample of a still-falling curve); with the index of the smallest value.
 pub fn interior_minimum(e: &[f64], drop: f64) -> (bool, usize) {
-    let Some((k, &m)) = e
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))
-    else {
+    let Some((k, &m)) = e.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)) else {
         return (false, 0);
     };
     let e0 = e[0];

@@ -18,6 +18,7 @@ pub mod expr;
 pub mod figures;
 pub mod measure;
 pub mod report;
+pub mod shape_figures;
 pub mod snapshots;
 pub mod units;
 

@@ -70,6 +70,8 @@ pub struct SampledState {
     pub area_change: Vec<f64>,
     /// Centroid of the sample points.
     pub centre: Point,
+    /// The state on the control points it was sampled from.
+    pub nodal: NodalSnapshot,
 }
 
 impl SampledState {
@@ -124,7 +126,9 @@ impl SampledState {
 
     /// Largest `|A/A_ref - 1|` over the surface.
     pub fn area_change_max(&self) -> f64 {
-        self.area_change.iter().fold(f64::NAN, |m, v| m.max(v.abs()))
+        self.area_change
+            .iter()
+            .fold(f64::NAN, |m, v| m.max(v.abs()))
     }
 }
 
@@ -157,6 +161,7 @@ fn sampled(surface: &LoopSurface, snap: &NodalSnapshot, refine: usize) -> Sample
         sliding,
         area_change,
         centre,
+        nodal: snap.clone(),
     }
 }
 
@@ -177,8 +182,8 @@ pub fn load(run_dir: &Path, scene: &Resolved) -> Result<Vec<SampledState>, Strin
     for k in 0..scene.snapshots.len() {
         let p = run_dir.join(format!("snapshot_{k:03}.json"));
         let f = std::fs::File::open(&p).map_err(|e| format!("{}: {e}", p.display()))?;
-        let snap = read_json(std::io::BufReader::new(f))
-            .map_err(|e| format!("{}: {e}", p.display()))?;
+        let snap =
+            read_json(std::io::BufReader::new(f)).map_err(|e| format!("{}: {e}", p.display()))?;
         if snap.positions.len() != n {
             return Err(format!(
                 "{}: {} control points, the scene's shape has {n}",

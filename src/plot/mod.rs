@@ -81,6 +81,20 @@ pub mod colors {
     pub const BLACK: Rgb = Rgb(0, 0, 0);
     /// Mid grey, for reference values and secondary marks.
     pub const GREY: Rgb = Rgb(110, 110, 110);
+
+    /// A diverging map for `t` in `[-1, 1]` (clamped): blue `(40, 70, 200)` at -1, white at
+    /// 0, red `(200, 40, 40)` at +1, linear in RGB on each side.
+    pub fn diverging(t: f64) -> Rgb {
+        let t = if t.is_nan() { 0.0 } else { t.clamp(-1.0, 1.0) };
+        let end = if t < 0.0 {
+            (40.0, 70.0, 200.0)
+        } else {
+            (200.0, 40.0, 40.0)
+        };
+        let a = t.abs();
+        let mix = |e: f64| (255.0 + (e - 255.0) * a).round() as u8;
+        Rgb(mix(end.0), mix(end.1), mix(end.2))
+    }
 }
 
 /// How a series is drawn.
@@ -138,6 +152,24 @@ impl Series {
         self.label = Some(label.into());
         self
     }
+}
+
+/// A filled polygon in axis units (e.g. a facet of a projected surface), drawn before the
+/// series, in order (later fills cover earlier ones).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fill {
+    pub points: Vec<(f64, f64)>,
+    pub color: Rgb,
+}
+
+/// A vertical colour scale drawn at the right edge inside the plot box: `colors` from
+/// `min` (bottom) to `max` (top), evenly spaced, labelled at both ends and the middle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColorBar {
+    pub min: f64,
+    pub max: f64,
+    pub label: String,
+    pub colors: Vec<Rgb>,
 }
 
 /// One axis of a panel.
@@ -227,6 +259,11 @@ pub struct Panel {
     pub legend: bool,
     /// Same pixel length for one unit on both axes (for shape sections).
     pub equal_aspect: bool,
+    /// Filled polygons under the series.
+    pub fills: Vec<Fill>,
+    /// Draw the axes, ticks and frame (default true; off for 3D views).
+    pub axes: bool,
+    pub colorbar: Option<ColorBar>,
 }
 
 impl Panel {
@@ -241,6 +278,9 @@ impl Panel {
             ref_lines: Vec::new(),
             legend: false,
             equal_aspect: false,
+            fills: Vec::new(),
+            axes: true,
+            colorbar: None,
         }
     }
     /// Sets the panel letter, e.g. "(a)".
@@ -271,6 +311,21 @@ impl Panel {
     /// Turns equal axis scales on or off.
     pub fn equal_aspect(mut self, on: bool) -> Self {
         self.equal_aspect = on;
+        self
+    }
+    /// Adds a filled polygon.
+    pub fn fill(mut self, fill: Fill) -> Self {
+        self.fills.push(fill);
+        self
+    }
+    /// Turns the axes, ticks and frame on or off.
+    pub fn axes(mut self, on: bool) -> Self {
+        self.axes = on;
+        self
+    }
+    /// Sets the colour bar.
+    pub fn colorbar(mut self, bar: ColorBar) -> Self {
+        self.colorbar = Some(bar);
         self
     }
 }

@@ -107,6 +107,7 @@ fn plan_panel(
             .series
             .iter()
             .flat_map(|s| s.points.iter())
+            .chain(panel.fills.iter().flat_map(|f| f.points.iter()))
             .filter(|p| admitted(p))
     };
     if all_points().next().is_none() {
@@ -146,10 +147,11 @@ fn plan_panel(
             "equal_aspect needs linear axes".into(),
         ));
     }
-    let drawable = panel.series.iter().any(|s| {
-        !scale::visible_points(&s.points, scales, x, y).is_empty()
-            || !scale::line_pieces(&s.points, scales, x, y).is_empty()
-    });
+    let drawable = !panel.fills.is_empty()
+        || panel.series.iter().any(|s| {
+            !scale::visible_points(&s.points, scales, x, y).is_empty()
+                || !scale::line_pieces(&s.points, scales, x, y).is_empty()
+        });
     if !drawable {
         return Err(PlotError::EmptyPanel { panel: index });
     }

@@ -112,6 +112,17 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
     let panel = p.panel;
     let x_fmt = |v: &f64| p.x_ticks.label_of(*v);
     let y_fmt = |v: &f64| p.y_ticks.label_of(*v);
+    for f in &panel.fills {
+        let color: RGBColor = f.color.into();
+        chart.draw_series(once(Polygon::new(f.points.clone(), color.filled())))?;
+    }
+    if !panel.axes {
+        draw_series_and_legend(&mut chart, p)?;
+        if let Some(bar) = &panel.colorbar {
+            draw_colorbar(root, p, bar)?;
+        }
+        return Ok(());
+    }
     chart
         .configure_mesh()
         .disable_mesh()
@@ -154,6 +165,43 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
         }
     }
 
+    draw_series_and_legend(&mut chart, p)?;
+
+    // Close the frame (plotters draws the left and bottom axis lines just outside the
+    // plotting area), then minor ticks outward on the bottom and left sides.
+    let (xs, ys) = chart.plotting_area().get_pixel_range();
+    let (left, right, top, bottom) = (xs.start - 1, xs.end - 1, ys.start, ys.end);
+    root.draw(&PathElement::new(
+        vec![(left, top), (right, top), (right, bottom)],
+        BLACK,
+    ))?;
+    for &v in &p.x_ticks.minor {
+        let (px, py) = chart.backend_coord(&(v, p.y.0));
+        root.draw(&PathElement::new(
+            vec![(px, py), (px, py + layout::MINOR_TICK)],
+            BLACK,
+        ))?;
+    }
+    for &v in &p.y_ticks.minor {
+        let (px, py) = chart.backend_coord(&(p.x.0, v));
+        root.draw(&PathElement::new(
+            vec![(px, py), (px - layout::MINOR_TICK, py)],
+            BLACK,
+        ))?;
+    }
+
+    if let Some(bar) = &panel.colorbar {
+        draw_colorbar(root, p, bar)?;
+    }
+    Ok(())
+}
+
+/// The series of a panel and its legend.
+fn draw_series_and_legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<AxisCoord, AxisCoord>>,
+    p: &PanelPlan,
+) -> DrawResult<DB> {
+    let panel = p.panel;
     for s in &panel.series {
         let color: RGBColor = s.color.into();
         let line = color.stroke_width(2);
@@ -183,29 +231,6 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
         }
     }
 
-    // Close the frame (plotters draws the left and bottom axis lines just outside the
-    // plotting area), then minor ticks outward on the bottom and left sides.
-    let (xs, ys) = chart.plotting_area().get_pixel_range();
-    let (left, right, top, bottom) = (xs.start - 1, xs.end - 1, ys.start, ys.end);
-    root.draw(&PathElement::new(
-        vec![(left, top), (right, top), (right, bottom)],
-        BLACK,
-    ))?;
-    for &v in &p.x_ticks.minor {
-        let (px, py) = chart.backend_coord(&(v, p.y.0));
-        root.draw(&PathElement::new(
-            vec![(px, py), (px, py + layout::MINOR_TICK)],
-            BLACK,
-        ))?;
-    }
-    for &v in &p.y_ticks.minor {
-        let (px, py) = chart.backend_coord(&(p.x.0, v));
-        root.draw(&PathElement::new(
-            vec![(px, py), (px - layout::MINOR_TICK, py)],
-            BLACK,
-        ))?;
-    }
-
     if panel.legend && panel.series.iter().any(|s| s.label.is_some()) {
         let position = match p.legend_corner {
             Corner::UpperRight => SeriesLabelPosition::UpperRight,
@@ -223,6 +248,44 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
             .border_style(BLACK.stroke_width(1))
             .draw()?;
     }
+    Ok(())
+}
+
+/// A vertical colour bar at the right edge of the plot box, with its end and middle values
+/// and its label.
+fn draw_colorbar<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    p: &PanelPlan,
+    bar: &super::ColorBar,
+) -> DrawResult<DB> {
+    let ((px, py), (pw, ph)) = p.plot;
+    let (x0, x1) = (px + pw as i32 - 70, px + pw as i32 - 56);
+    let (top, bottom) = (py + (ph as i32) / 6, py + 5 * (ph as i32) / 6);
+    let n = bar.colors.len().max(1) as i32;
+    for (k, c) in bar.colors.iter().enumerate() {
+        let k = k as i32;
+        let y1 = bottom - (bottom - top) * k / n;
+        let y0 = bottom - (bottom - top) * (k + 1) / n;
+        let color: RGBColor = (*c).into();
+        root.draw(&Rectangle::new([(x0, y0), (x1, y1)], color.filled()))?;
+    }
+    root.draw(&Rectangle::new(
+        [(x0, top), (x1, bottom)],
+        BLACK.stroke_width(1),
+    ))?;
+    let mid = 0.5 * (bar.min + bar.max);
+    for (v, y) in [(bar.max, top), (mid, (top + bottom) / 2), (bar.min, bottom)] {
+        root.draw(&Text::new(
+            format!("{v}"),
+            (x1 + 4, y),
+            style(text::TICK, BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
+        ))?;
+    }
+    root.draw(&Text::new(
+        bar.label.clone(),
+        ((x0 + x1) / 2, top - 6),
+        style(text::TICK, BLACK).pos(Pos::new(HPos::Center, VPos::Bottom)),
+    ))?;
     Ok(())
 }
 

@@ -140,7 +140,11 @@ fn every_enum_key_rejects_an_unknown_value_naming_the_key() {
             "model.reference",
             "`initial`, `sphere`, `quasi-sphere`, `quasi-sphere-c0`",
         ),
-        (BASE, "model.reference_symmetry", "`axisymmetric` or `free`"),
+        (
+            BASE,
+            "model.reference_symmetry",
+            "`axisymmetric`, `free`, `prolate-x`, `prolate-y`, `prolate-z`",
+        ),
         (&vesicle, "model.vesicle_mesh", "`normal` or `material`"),
         (BASE, "model.law", "`skalak` or `neo-hookean`"),
         (&double, "model.bilayer.law", "`skalak` or `neo-hookean`"),
