@@ -209,3 +209,44 @@ fn spheroid_volume_and_axes() {
         assert!(m.centroid.iter().all(|c| c.abs() < 1e-12));
     }
 }
+
+/// The local area change of figure 6 (nodal areas `A_j = int N_j dS` of the deformed
+/// surface over the reference's, minus 1) against the exact area ratio of an affine
+/// stretch `x -> diag(a, 1, 1) x` of the sphere, `J = det F |F^-T n| = (n_x^2 + a^2 (1 -
+/// n_x^2))^(1/2)`, at the limit normals of the control vertices. `A_j` averages `J` over
+/// the support of `N_j` (width `O(h)`), so the error falls as `h^2`.
+#[test]
+fn nodal_area_change_of_a_stretched_sphere_converges_to_the_exact_ratio() {
+    use rbcflow::membrane::incompressibility::nodal_areas;
+    use rbcflow::membrane::{MechanicsParams, MembraneQuadrature};
+    let a = 1.3;
+    let mut errors = Vec::new();
+    for level in [2usize, 3, 4] {
+        let shape = build(ShapeKind::Sphere, Axis::Z, level);
+        let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default()).unwrap();
+        let stretched: Vec<_> = shape
+            .control
+            .iter()
+            .map(|p| rbcflow::mesh::Point::new(a * p.x, p.y, p.z))
+            .collect();
+        let before = nodal_areas(&quad, &shape.control).unwrap();
+        let after = nodal_areas(&quad, &stretched).unwrap();
+        let normals = shape.surface.limit().normals(&shape.control);
+        let err = before
+            .iter()
+            .zip(&after)
+            .zip(&normals)
+            .map(|((b, f), n)| {
+                let exact = (n.x * n.x + a * a * (1.0 - n.x * n.x)).sqrt();
+                (f / b - exact).abs()
+            })
+            .fold(0.0, f64::max);
+        println!("level {level}: max |A_j/A_j0 - J| = {err:.3e}");
+        errors.push(err);
+    }
+    // Measured: 1.57e-2, 4.11e-3, 1.04e-3 (levels 2-4): order 1.9-2.0.
+    for w in errors.windows(2) {
+        let r = (w[0] / w[1]).log2();
+        assert!(r > 1.7 && r < 2.4, "rate {r}, errors {errors:?}");
+    }
+}
