@@ -423,9 +423,28 @@ fn measure_quasi_spheres() {
             "SYMMETRY = {other:?}: allowed \"axisymmetric\" | \"free\" | \"prolate-x\" | \"prolate-y\" | \"prolate-z\""
         ),
     };
-    let (shape, quad) = build(ShapeKind::Biconcave, level);
+    // AXIS: the discocyte's symmetry axis ("x", "y", default "z").
+    let axis = match std::env::var("AXIS").as_deref() {
+        Ok("x") => Axis::X,
+        Ok("y") => Axis::Y,
+        _ => Axis::Z,
+    };
+    let shape = ShapeSpec {
+        kind: ShapeKind::Biconcave,
+        axis,
+        level,
+    }
+    .build()
+    .unwrap();
+    let quad = MembraneQuadrature::new(&shape.surface, Default::default()).unwrap();
     let t = std::time::Instant::now();
-    let params = QuasiSphereParams::paper(c0).with_symmetry(symmetry);
+    let params = QuasiSphereParams {
+        max_stages: std::env::var("MAX_STAGES")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(40),
+        ..QuasiSphereParams::paper(c0).with_symmetry(symmetry)
+    };
     let q = relax(&quad, &shape.control, &params).unwrap();
     println!(
         "level {level}, C0 = {c0}, {symmetry:?}: {:.1} s",

@@ -52,15 +52,15 @@ pub const QUANTITIES: [(&str, &str); 48] = [
     ("energy_at_zrel_1p5", "energy (mu_s R^2) where z_max/z_max(0) first reaches 1.5 (interpolated; NaN if never)"),
     ("energy_final", "elastic energy W_BL + W_SC (mu_s R^2) at the last sample"),
     ("bending_fraction_final", "bending energy / total elastic energy at the last sample"),
-    ("dimple_xy_0", "dimple depth 1 - h(centre)/max h of the (x, y) section across the initial symmetry axis, at t = 0 (observe::section::dimple_depth; NaN if the axis is not in the plane)"),
-    ("dimple_xy_last", "the same at the last snapshot"),
-    ("dimple_yz_0", "dimple depth of the (y, z) section at t = 0"),
-    ("dimple_yz_last", "the same at the last snapshot"),
-    ("sliding_yz_t1", "largest |v_BL - v_SC| (R/t*) along the (y, z) section through the centroid at t* = 1 (NaN without that snapshot)"),
-    ("sliding_yz_t2", "the same at t* = 2"),
-    ("sliding_yz_last", "the same at the last snapshot"),
-    ("sliding_xz_t1", "largest |v_BL - v_SC| along the (x, z) section at t* = 1"),
-    ("sliding_xy_t1", "largest |v_BL - v_SC| along the (x, y) section at t* = 1"),
+    ("dimple_cross_0", "dimple depth 1 - h(centre)/max h across the discocyte's axis a of the cross section (the plane of a and the third axis, perpendicular to the stretch: (x, y) for a = y, stretch z), at t = 0 (observe::section::dimple_depth; NaN outside an extension)"),
+    ("dimple_cross_last", "the same at the last snapshot"),
+    ("dimple_axial_0", "dimple depth of the axial section (the plane of a and the stretch: (y, z) for a = y) at t = 0"),
+    ("dimple_axial_last", "the same at the last snapshot"),
+    ("sliding_axial_t1", "largest |v_BL - v_SC| (R/t*) along the axial section through the centroid ((y, z) for a = y) at t* = 1 (NaN without that snapshot)"),
+    ("sliding_axial_t2", "the same at t* = 2"),
+    ("sliding_axial_last", "the same at the last snapshot"),
+    ("sliding_equatorial_t1", "largest |v_BL - v_SC| along the equatorial section (the plane of the stretch perpendicular to a: (x, z) for a = y) at t* = 1"),
+    ("sliding_cross_t1", "largest |v_BL - v_SC| along the cross section ((x, y) for a = y) at t* = 1"),
     ("area_change_max_last", "largest |A/A_ref - 1| of the elastic layer's local area over the surface at the last snapshot"),
 ];
 
@@ -301,48 +301,64 @@ impl CaseData {
         q.insert("energy_final", Value::Num(last(&e)));
         q.insert("bending_fraction_final", Value::Num(last(&eb) / last(&e)));
         let axis = case.resolved.shape.axis.index();
+        let planes = extension_planes(case, axis);
         let first = self.states.first();
         let last_snap = self.states.last().filter(|s| s.time > 0.0);
-        let dimple =
-            |s: Option<&SampledState>, p: SectionPlane| s.map_or(f64::NAN, |s| s.dimple(p, axis));
-        q.insert("dimple_xy_0", Value::Num(dimple(first, SectionPlane::Xy)));
-        q.insert(
-            "dimple_xy_last",
-            Value::Num(dimple(last_snap, SectionPlane::Xy)),
-        );
-        q.insert("dimple_yz_0", Value::Num(dimple(first, SectionPlane::Yz)));
-        q.insert(
-            "dimple_yz_last",
-            Value::Num(dimple(last_snap, SectionPlane::Yz)),
-        );
-        let sliding =
-            |s: Option<&SampledState>, p: SectionPlane| s.map_or(f64::NAN, |s| s.sliding_peak(p));
+        let dimple = |s: Option<&SampledState>, p: Option<SectionPlane>| match (s, p) {
+            (Some(s), Some(p)) => s.dimple(p, axis),
+            _ => f64::NAN,
+        };
+        let (axial, equatorial, cross) = match planes {
+            Some((a, e, c)) => (Some(a), Some(e), Some(c)),
+            None => (None, None, None),
+        };
+        q.insert("dimple_cross_0", Value::Num(dimple(first, cross)));
+        q.insert("dimple_cross_last", Value::Num(dimple(last_snap, cross)));
+        q.insert("dimple_axial_0", Value::Num(dimple(first, axial)));
+        q.insert("dimple_axial_last", Value::Num(dimple(last_snap, axial)));
+        let sliding = |s: Option<&SampledState>, p: Option<SectionPlane>| match (s, p) {
+            (Some(s), Some(p)) => s.sliding_peak(p),
+            _ => f64::NAN,
+        };
         let at = |tt: f64| super::snapshots::at_time(&self.states, tt);
+        q.insert("sliding_axial_t1", Value::Num(sliding(at(1.0), axial)));
+        q.insert("sliding_axial_t2", Value::Num(sliding(at(2.0), axial)));
+        q.insert("sliding_axial_last", Value::Num(sliding(last_snap, axial)));
         q.insert(
-            "sliding_yz_t1",
-            Value::Num(sliding(at(1.0), SectionPlane::Yz)),
+            "sliding_equatorial_t1",
+            Value::Num(sliding(at(1.0), equatorial)),
         );
-        q.insert(
-            "sliding_yz_t2",
-            Value::Num(sliding(at(2.0), SectionPlane::Yz)),
-        );
-        q.insert(
-            "sliding_yz_last",
-            Value::Num(sliding(last_snap, SectionPlane::Yz)),
-        );
-        q.insert(
-            "sliding_xz_t1",
-            Value::Num(sliding(at(1.0), SectionPlane::Xz)),
-        );
-        q.insert(
-            "sliding_xy_t1",
-            Value::Num(sliding(at(1.0), SectionPlane::Xy)),
-        );
+        q.insert("sliding_cross_t1", Value::Num(sliding(at(1.0), cross)));
         q.insert(
             "area_change_max_last",
             Value::Num(last_snap.map_or(f64::NAN, |s| s.area_change_max())),
         );
     }
+}
+
+/// The axial, equatorial and cross section planes of an extension with the discocyte's
+/// axis `a` (index) and the stretch axis `s`, `a != s`: the plane of `a` and `s` (normal
+/// to the third axis), the plane of `s` normal to `a`, and the plane normal to `s`. `None`
+/// outside an extensional flow or when `a = s`.
+fn extension_planes(
+    case: &CaseDef,
+    a: usize,
+) -> Option<(SectionPlane, SectionPlane, SectionPlane)> {
+    use crate::stokes::BackgroundFlow;
+    let s = match case.resolved.flow {
+        BackgroundFlow::AxisymmetricExtension { axis, .. }
+        | BackgroundFlow::PlanarExtension { axis, .. } => axis.index(),
+        _ => return None,
+    };
+    if a == s {
+        return None;
+    }
+    let o = 3 - a - s;
+    Some((
+        SectionPlane::normal_to(o),
+        SectionPlane::normal_to(a),
+        SectionPlane::normal_to(s),
+    ))
 }
 
 /// `y` at `x = at` by linear interpolation in the increasing `x` (NaN outside).

@@ -49,6 +49,15 @@ impl SectionPlane {
         }
     }
 
+    /// The coordinate plane normal to the axis `k` (0, 1, 2).
+    pub fn normal_to(k: usize) -> Self {
+        match k {
+            0 => Self::Yz,
+            1 => Self::Xz,
+            _ => Self::Xy,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Xy => "xy",
