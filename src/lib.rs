@@ -12,6 +12,7 @@
 
 pub mod bench;
 pub mod error;
+pub mod interrupt;
 pub mod io;
 pub mod linalg;
 pub mod measures;

@@ -9,6 +9,9 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
+    if let Err(e) = rbcflow::interrupt::install() {
+        eprintln!("warning: no clean stop on SIGINT/SIGTERM: {e}");
+    }
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<pipeline_cli::ChecksFailed>() => {
@@ -17,7 +20,12 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            // Stopped by a signal after writing the checkpoints: 128 + the signal, as a
+            // shell reports it (130 for SIGINT, 143 for SIGTERM).
+            match rbcflow::interrupt::requested() {
+                Some(s) => ExitCode::from((128 + s) as u8),
+                None => ExitCode::from(2),
+            }
         }
     }
 }

@@ -95,6 +95,7 @@ fn setup(
         profile,
         studies: c.studies.clone(),
         jobs,
+        threads: None,
         force,
         cache: Cache::locate(c.cache.clone()),
         figures,

@@ -7,7 +7,8 @@
 //!                                    summary.json, checkpoint.json, snapshots)
 //!                      complete.json the manifest: every output file with its size and
 //!                                    SHA-256; written last, atomically (temporary + rename)
-//!                      lock          the pid of the process computing the case
+//!                      lock          locked (flock) by the process computing the case;
+//!                                    holds its host and pid
 //! ```
 //!
 //! An entry is used only when its manifest is present, its stored key equals the case's
@@ -65,6 +66,8 @@ pub enum Status {
 pub enum CacheError {
     #[error("cache {path}: {message}")]
     Io { path: String, message: String },
+    #[error("stopped by {signal} while waiting for the lock {path}")]
+    Interrupted { signal: String, path: String },
     #[error("case {case}: {source}")]
     Run {
         case: String,
@@ -184,29 +187,53 @@ impl Cache {
         Status::Complete(m)
     }
 
-    /// Deletes the entry of `case` (a corrupt one, or on `--force`).
-    pub fn remove(&self, case: &CaseDef) -> Result<(), CacheError> {
+    /// Deletes what the entry of `case` holds but its lock file (which stays: another
+    /// process may be waiting on it). Called under the entry's lock.
+    fn clear(&self, case: &CaseDef) -> Result<(), CacheError> {
         let dir = self.entry(case);
-        if dir.exists() {
-            std::fs::remove_dir_all(&dir).map_err(io(&dir))?;
+        for e in std::fs::read_dir(&dir).map_err(io(&dir))? {
+            let p = e.map_err(io(&dir))?.path();
+            if p.file_name().is_some_and(|n| n == LOCK) {
+                continue;
+            }
+            let r = if p.is_dir() {
+                std::fs::remove_dir_all(&p)
+            } else {
+                std::fs::remove_file(&p)
+            };
+            r.map_err(io(&p))?;
         }
         Ok(())
     }
 
-    /// Computes `case` into its entry (resuming from a checkpoint if one exists), under the
-    /// entry's lock, and writes the manifest. Another process holding the lock is waited
-    /// for; a lock whose process is gone is taken over.
+    /// Computes `case` into its entry (resuming from a checkpoint if one exists) under the
+    /// entry's lock, and writes the manifest. A complete entry is returned as it is unless
+    /// `force`; a corrupt one (or a complete one with `force`) is cleared first. When
+    /// another process holds the lock: with `wait`, waits for it (and then uses its result
+    /// if complete); without, returns `Ok(None)` at once.
     pub fn compute(
         &self,
         case: &CaseDef,
+        force: bool,
+        wait: bool,
         log: &mut dyn FnMut(&Progress),
-    ) -> Result<Manifest, CacheError> {
+    ) -> Result<Option<Manifest>, CacheError> {
         let dir = self.entry(case);
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-        let _lock = Lock::acquire(&dir.join("lock"))?;
-        // The holder of a lock we waited for may have finished it.
-        if let Status::Complete(m) = self.status(case) {
-            return Ok(m);
+        let Some(_lock) = Lock::acquire(&dir.join(LOCK), wait)? else {
+            return Ok(None);
+        };
+        match self.status(case) {
+            Status::Complete(m) if !force => return Ok(Some(m)),
+            Status::Complete(_) => self.clear(case)?,
+            Status::Corrupt(why) => {
+                eprintln!(
+                    "warning: {}: cache entry not used ({why}); recomputing",
+                    case.id()
+                );
+                self.clear(case)?;
+            }
+            Status::Partial { .. } | Status::Missing => {}
         }
         let record = serde_json::to_vec_pretty(case).expect("a case serialises");
         write_atomic(&dir.join("case.json"), &record)?;
@@ -252,6 +279,21 @@ impl Cache {
                 })
             }
         };
+        let m = self.seal(case, &dir, status, error, wall_s, steps)?;
+        Ok(Some(m))
+    }
+
+    /// Writes the manifest of the outputs in `dir/run` (last, atomically).
+    fn seal(
+        &self,
+        case: &CaseDef,
+        dir: &Path,
+        status: &str,
+        error: Option<String>,
+        wall_s: f64,
+        steps: usize,
+    ) -> Result<Manifest, CacheError> {
+        let run = dir.join("run");
         let mut files = Vec::new();
         let mut names: Vec<String> = std::fs::read_dir(&run)
             .map_err(io(&run))?
@@ -286,60 +328,69 @@ impl Cache {
     }
 }
 
-/// An exclusive lock file holding the owner's pid; removed on drop.
+/// The exclusive lock of an entry: an advisory lock (`flock`) on its `lock` file, released
+/// by the kernel when the holder exits in any way (SIGKILL included), so no lock is ever
+/// stale. The file holds the holder's host and pid, for messages; it is never removed
+/// (removing a locked file would let a second process lock a new one). On a shared file
+/// system the lock works where the file system supports `flock` (NFS v4, Lustre mounted
+/// with `flock`, BeeGFS, GPFS).
 struct Lock {
-    path: PathBuf,
+    _file: std::fs::File,
+}
+
+const LOCK: &str = "lock";
+
+fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "?".into())
 }
 
 impl Lock {
-    fn acquire(path: &Path) -> Result<Self, CacheError> {
+    /// Takes the lock, waiting for another holder when `wait` (polling for a stop request
+    /// meanwhile), else returning `None` when it is held.
+    fn acquire(path: &Path, wait: bool) -> Result<Option<Self>, CacheError> {
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(path)
+            .map_err(io(path))?;
         let mut announced = false;
         loop {
-            match std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(path)
-            {
-                Ok(mut f) => {
-                    writeln!(f, "{}", std::process::id()).map_err(io(path))?;
-                    return Ok(Self {
-                        path: path.to_path_buf(),
-                    });
+            match file.try_lock() {
+                Ok(()) => {
+                    let mut f = &file;
+                    let text = format!("{} {}\n", host_name(), std::process::id());
+                    f.set_len(0)
+                        .and_then(|_| f.write_all(text.as_bytes()))
+                        .map_err(io(path))?;
+                    return Ok(Some(Self { _file: file }));
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                    let owner = std::fs::read_to_string(path)
-                        .ok()
-                        .and_then(|t| t.trim().parse::<u32>().ok());
-                    let alive = owner.is_some_and(|pid| {
-                        pid != std::process::id() && Path::new(&format!("/proc/{pid}")).exists()
-                    });
-                    if !alive {
-                        // The owner is gone (killed): its checkpoint is resumed.
-                        eprintln!(
-                            "note: {}: stale lock of pid {owner:?} removed",
-                            path.display()
-                        );
-                        let _ = std::fs::remove_file(path);
-                        continue;
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    if !wait {
+                        return Ok(None);
+                    }
+                    if let Some(signal) = crate::interrupt::requested() {
+                        return Err(CacheError::Interrupted {
+                            signal: crate::interrupt::name(signal),
+                            path: path.display().to_string(),
+                        });
                     }
                     if !announced {
+                        let owner = std::fs::read_to_string(path).unwrap_or_default();
                         eprintln!(
-                            "note: {} is held by pid {}; waiting",
+                            "note: {} is held by {} (host pid); waiting",
                             path.display(),
-                            owner.unwrap_or(0)
+                            owner.trim()
                         );
                         announced = true;
                     }
-                    std::thread::sleep(std::time::Duration::from_secs(2));
+                    std::thread::sleep(std::time::Duration::from_millis(500));
                 }
-                Err(e) => return Err(io(path)(e)),
+                Err(std::fs::TryLockError::Error(e)) => return Err(io(path)(e)),
             }
         }
-    }
-}
-
-impl Drop for Lock {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
     }
 }

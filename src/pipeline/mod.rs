@@ -20,7 +20,7 @@ pub mod measure;
 pub mod report;
 pub mod units;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -43,6 +43,8 @@ pub enum PipelineError {
     Cache(#[from] CacheError),
     #[error("{path}: {message}")]
     Io { path: String, message: String },
+    #[error("stopped by {signal}: the cases under way wrote their checkpoints; a rerun resumes them")]
+    Interrupted { signal: String },
 }
 
 /// Options shared by the commands.
@@ -53,6 +55,8 @@ pub struct Options {
     pub studies: Vec<String>,
     /// Cases run at once.
     pub jobs: usize,
+    /// Threads of each case (default: the available cores divided by `jobs`).
+    pub threads: Option<usize>,
     /// Recompute cached cases.
     pub force: bool,
     pub cache: Cache,
@@ -299,32 +303,22 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
         if todo.iter().any(|t| t.key == c.key) {
             continue; // the same scene in two studies: computed once
         }
-        match o.cache.status(c) {
-            Status::Complete(_) if !o.force => {}
-            Status::Corrupt(why) => {
-                eprintln!(
-                    "warning: {}: cache entry not used ({why}); recomputing",
-                    c.id()
-                );
-                o.cache.remove(c)?;
-                todo.push(c);
-            }
-            Status::Complete(_) => {
-                o.cache.remove(c)?;
-                todo.push(c);
-            }
-            _ => todo.push(c),
+        // A corrupt entry is reported and cleared under its lock (Cache::compute).
+        if !matches!(o.cache.status(c), Status::Complete(_)) || o.force {
+            todo.push(c);
         }
     }
     if todo.is_empty() {
         return Ok(());
     }
     let jobs = o.jobs.clamp(1, todo.len());
-    let threads = (std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(1)
-        / jobs)
-        .max(1);
+    let threads = o.threads.unwrap_or_else(|| {
+        (std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+            / jobs)
+            .max(1)
+    });
     let board = Mutex::new(Board {
         total: todo.len(),
         done: 0,
@@ -342,7 +336,10 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
         todo.len(),
         fmt_duration(board.lock().unwrap().eta())
     );
-    let next = Mutex::new(0usize);
+    // The cases not started yet, then those another process was computing when their turn
+    // came (taken up again at the end, waiting for their lock: each case is computed once
+    // however many runs share the cache).
+    let queue = Mutex::new((todo.iter().copied().collect::<VecDeque<_>>(), Vec::new()));
     let failure: Mutex<Option<PipelineError>> = Mutex::new(None);
     std::thread::scope(|scope| {
         for _ in 0..jobs {
@@ -352,15 +349,19 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
                     .build()
                     .expect("a thread pool");
                 loop {
-                    let k = {
-                        let mut n = next.lock().unwrap();
-                        if *n >= todo.len() {
-                            return;
+                    if crate::interrupt::requested().is_some() {
+                        return; // a signal: no further case is started
+                    }
+                    let (c, wait) = {
+                        let mut q = queue.lock().unwrap();
+                        match q.0.pop_front() {
+                            Some(c) => (c, false),
+                            None => match q.1.pop() {
+                                Some(c) => (c, true),
+                                None => return,
+                            },
                         }
-                        *n += 1;
-                        *n - 1
                     };
-                    let c = todo[k];
                     let id = c.id();
                     {
                         let mut b = board.lock().unwrap();
@@ -376,13 +377,22 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
                             .insert(id.clone(), (pr.time, pr.end, pr.line.to_string()));
                         b.show(&id, pr.line);
                     };
-                    let result = pool.install(|| o.cache.compute(c, &mut log));
+                    let result = pool.install(|| o.cache.compute(c, o.force, wait, &mut log));
                     let mut b = board.lock().unwrap();
                     b.running.remove(&id);
+                    if let Ok(None) = result {
+                        b.show(&id, "being computed by another process; taken up later");
+                        if b.terminal {
+                            eprintln!();
+                        }
+                        queue.lock().unwrap().1.push(c);
+                        continue;
+                    }
                     b.estimates.remove(&id);
                     b.done += 1;
                     match result {
-                        Ok(m) => {
+                        Ok(None) => {}
+                        Ok(Some(m)) => {
                             let what = match &m.error {
                                 None => format!(
                                     "finished: {} steps, {}",
@@ -489,6 +499,12 @@ fn evaluate_all(
                 eprintln!("error: {e}");
                 first_error.get_or_insert(e);
             }
+        }
+        // Stopped by a signal: the checkpoints are written; no figure or report now.
+        if let Some(signal) = crate::interrupt::requested() {
+            return Err(first_error.unwrap_or(PipelineError::Interrupted {
+                signal: crate::interrupt::name(signal),
+            }));
         }
     }
     std::fs::create_dir_all(&o.figures).map_err(|e| PipelineError::Io {

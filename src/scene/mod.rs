@@ -74,6 +74,13 @@ pub enum SceneError {
     Json(#[from] serde_json::Error),
     #[error("cannot resume from {path}: {why}")]
     Resume { path: String, why: String },
+    /// Stopped by a signal ([`crate::interrupt`]) after writing its checkpoint.
+    #[error("stopped by {} at t* = {time:.6}; checkpoint {checkpoint} written, a rerun resumes from it", crate::interrupt::name(*signal))]
+    Interrupted {
+        signal: i32,
+        time: f64,
+        checkpoint: String,
+    },
 }
 
 fn out_of_range(key: &str, value: impl std::fmt::Display, allowed: &str) -> SceneError {

@@ -378,6 +378,18 @@ impl RunCheckpoint {
         Ok(c)
     }
 
+    /// Takes the state of the accepted step `cp` (and the bilayer markers advanced to it).
+    fn record(&mut self, cp: &Checkpoint, bilayer: &LayerMarkers, wall_s: f64) {
+        self.time = cp.time;
+        self.positions.clone_from(&cp.state.positions);
+        self.bilayer_reference
+            .clone_from(&cp.state.bilayer_reference);
+        self.resume.next_step = cp.next_step;
+        self.resume.stats = *cp.stats;
+        self.wall_s = wall_s;
+        self.bilayer = bilayer.state().clone();
+    }
+
     /// Written to a temporary file and renamed, so that an interruption never leaves a
     /// truncated checkpoint.
     fn save(&self, path: &Path) -> Result<(), SceneError> {
@@ -524,6 +536,23 @@ fn run_from(
                 &cp.state.positions,
                 &cp.evaluation.bilayer_velocity,
             );
+            // A stop requested by a signal: the state of this accepted step is the
+            // checkpoint (an output time's samples are then taken again on resume).
+            if let Some(signal) = crate::interrupt::requested() {
+                if Some(t) != resumed_at {
+                    ck.record(cp, &bilayer, wall_before + wall.elapsed().as_secs_f64());
+                    if let Err(e) = ck.save(&checkpoint_path) {
+                        failure = Some(e);
+                        return false;
+                    }
+                }
+                failure = Some(SceneError::Interrupted {
+                    signal,
+                    time: t,
+                    checkpoint: checkpoint_path.display().to_string(),
+                });
+                return false;
+            }
             // Not an output time, or the resumed checkpoint itself (already written).
             if !cp.output || Some(t) == resumed_at {
                 return true;
@@ -599,13 +628,7 @@ fn run_from(
                 }
                 ck.snap_index += 1;
             }
-            ck.time = t;
-            ck.positions.clone_from(&cp.state.positions);
-            ck.bilayer_reference.clone_from(&cp.state.bilayer_reference);
-            ck.resume.next_step = cp.next_step;
-            ck.resume.stats = *cp.stats;
-            ck.wall_s = wall_before + wall.elapsed().as_secs_f64();
-            ck.bilayer = bilayer.state().clone();
+            ck.record(cp, &bilayer, wall_before + wall.elapsed().as_secs_f64());
             if let Err(e) = ck.save(&checkpoint_path) {
                 failure = Some(e);
                 return false;
