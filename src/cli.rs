@@ -52,6 +52,9 @@ enum Command {
     Check(crate::pipeline_cli::RunArgs),
     /// Compute one case (study/case) into the cache (what a cluster job calls).
     Case(crate::pipeline_cli::CaseArgs),
+    /// Submit the missing cases to Slurm: a job array (one `rbcflow case` per task) and a
+    /// final job (figures, checks) after it; --dry-run prints the scripts.
+    Submit(crate::pipeline_cli::SubmitArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -205,6 +208,7 @@ pub fn run(cli: Cli) -> CliResult {
         Command::Figures(a) => crate::pipeline_cli::figures(a),
         Command::Check(a) => crate::pipeline_cli::check(a),
         Command::Case(a) => crate::pipeline_cli::case(a),
+        Command::Submit(a) => crate::pipeline_cli::submit(a),
         Command::Shape(args) => shape(args),
         Command::Bench(BenchCommand::Stokes { levels, lambdas }) => bench_stokes(&levels, &lambdas),
         Command::Bench(BenchCommand::Membrane { levels }) => {

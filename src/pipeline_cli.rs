@@ -66,6 +66,34 @@ pub struct CaseArgs {
     /// Recompute even when cached.
     #[arg(long)]
     force: bool,
+    /// Threads of the case (default $SLURM_CPUS_PER_TASK, else every core).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// `rbcflow submit`.
+#[derive(clap::Args, Debug)]
+pub struct SubmitArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Slurm partition (default: the cluster's).
+    #[arg(long)]
+    partition: Option<String>,
+    /// Slurm account (default: the user's).
+    #[arg(long)]
+    account: Option<String>,
+    /// Cores of each case's task (its threads).
+    #[arg(long, default_value_t = 2)]
+    cpus_per_task: usize,
+    /// Figures and report folder of the final job (default figures/<profile>).
+    #[arg(long)]
+    figures: Option<PathBuf>,
+    /// Where the batch scripts and the job logs go (default <cache>/slurm/<profile>).
+    #[arg(long)]
+    scripts: Option<PathBuf>,
+    /// Print the scripts and the sbatch commands; write and submit nothing.
+    #[arg(long)]
+    dry_run: bool,
 }
 
 type Result = std::result::Result<(), Box<dyn std::error::Error>>;
@@ -214,8 +242,92 @@ pub fn list(c: Common) -> Result {
 }
 
 pub fn case(a: CaseArgs) -> Result {
-    let (p, o) = setup(&a.common, 1, a.force, None)?;
+    let (p, mut o) = setup(&a.common, 1, a.force, None)?;
+    let threads = match a.threads {
+        Some(n) => Some((n, "--threads".to_string())),
+        None => match std::env::var("SLURM_CPUS_PER_TASK") {
+            Ok(v) => Some((
+                v.trim().parse::<usize>().map_err(|_| {
+                    format!("SLURM_CPUS_PER_TASK = {v:?}: allowed a whole number 1 or more")
+                })?,
+                format!("SLURM_CPUS_PER_TASK = {v:?}"),
+            )),
+            Err(_) => None,
+        },
+    };
+    if let Some((n, from)) = &threads {
+        if *n == 0 {
+            return Err(format!("{from}: 0 threads; allowed 1 or more").into());
+        }
+    }
+    o.threads = threads.map(|(n, _)| n);
     let m = pipeline::run_case(&p, &o, &a.id)?;
     println!("{}", serde_json::to_string(&m)?);
+    Ok(())
+}
+
+pub fn submit(a: SubmitArgs) -> Result {
+    use rbcflow::pipeline::slurm;
+    let (p, o) = setup(&a.common, 1, false, a.figures)?;
+    let workdir = std::env::current_dir()?;
+    let abs = |p: &std::path::Path| {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            workdir.join(p)
+        }
+    };
+    let scripts = a
+        .scripts
+        .as_deref()
+        .map(abs)
+        .unwrap_or_else(|| abs(&o.cache.root).join("slurm").join(&o.profile));
+    let s = slurm::SubmitOptions {
+        partition: a.partition,
+        account: a.account,
+        cpus_per_task: a.cpus_per_task,
+        exe: std::env::current_exe()?,
+        pipeline: abs(&a.common.pipeline),
+        workdir: workdir.clone(),
+        scripts,
+    };
+    let plan = slurm::plan(&p, &o, &s)?;
+    for (id, est) in &plan.cases {
+        if est.is_none() {
+            eprintln!(
+                "warning: {id}: no [cost] figure for its level and model in {}: its time limit is {}",
+                p.path.display(),
+                rbcflow::pipeline::fmt_duration(slurm::UNKNOWN_COST_LIMIT_S as f64)
+            );
+        }
+    }
+    let limit = rbcflow::pipeline::fmt_duration(plan.time_limit_s as f64);
+    if a.dry_run {
+        for sc in plan.array.iter().chain([&plan.finish]) {
+            println!("# ---- {}\n{}", sc.path.display(), sc.text);
+        }
+        println!("# ---- submitted with:");
+        for c in slurm::commands(&plan) {
+            println!("{c}");
+        }
+        eprintln!(
+            "dry run: {} missing case(s), time limit {limit} each; nothing written or submitted",
+            plan.cases.len()
+        );
+        return Ok(());
+    }
+    slurm::write(&plan)?;
+    let (array, finish) = slurm::submit(&plan, "sbatch")?;
+    match array {
+        Some(id) => println!(
+            "submitted job array {id} ({} case(s), time limit {limit} each) and the final job {finish} (after it); scripts and logs in {}",
+            plan.cases.len(),
+            s.scripts.display()
+        ),
+        None => println!(
+            "no case missing: submitted the final job {finish} only; scripts and logs in {}",
+            s.scripts.display()
+        ),
+    }
     Ok(())
 }

@@ -244,6 +244,11 @@ impl Cache {
             std::fs::remove_dir_all(&run).map_err(io(&run))?;
         }
         let outcome = if resumable {
+            eprintln!(
+                "note: {}: resuming from its checkpoint {}",
+                case.id(),
+                run.join(crate::scene::CHECKPOINT_FILE).display()
+            );
             match crate::scene::resume(&case.resolved, &run, log) {
                 Err(SceneError::Resume { path, why }) => {
                     eprintln!(

@@ -7,6 +7,7 @@
 //! - [`cache`]: the case results on disk; [`measure`]: the quantities of a result;
 //! - [`expr`] and [`checks`]: the conclusions as expressions and their verdicts;
 //! - [`figures`]: the plots; [`report`]: `REPORT.md` and `checks.json`;
+//! - [`slurm`]: `rbcflow submit`, the missing cases as a Slurm job array;
 //! - this module: the commands (`run`, `list`, `figures`, `check`, `case`) and the
 //!   parallel runner with its progress display.
 
@@ -18,6 +19,7 @@ pub mod expr;
 pub mod figures;
 pub mod measure;
 pub mod report;
+pub mod slurm;
 pub mod units;
 
 use std::collections::{BTreeMap, VecDeque};
@@ -43,6 +45,9 @@ pub enum PipelineError {
     Cache(#[from] CacheError),
     #[error("{path}: {message}")]
     Io { path: String, message: String },
+    /// Options that cannot be used (contradictory, out of range).
+    #[error("{0}")]
+    Usage(String),
     #[error("stopped by {signal}: the cases under way wrote their checkpoints; a rerun resumes them")]
     Interrupted { signal: String },
 }

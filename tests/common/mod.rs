@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod pipeline;
+
 use std::sync::Arc;
 
 use rbcflow::membrane::check::Xorshift;

@@ -1,0 +1,185 @@
+//! Nothing lost, with real processes and signals: two `rbcflow run` on one cache, a case
+//! killed (SIGKILL) or stopped (SIGTERM, SIGINT) in its middle and resumed. The tiny
+//! pipeline of tests/pipeline.rs (level 1, a capsule from a sphere), a longer span.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::pipeline::{text, tiny_with, Env};
+
+fn spawn(dir: &Path, args: &[&str], cache: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+        .args(args)
+        .args(["--pipeline", "pipeline.toml", "--cache", cache])
+        .current_dir(dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start rbcflow")
+}
+
+/// The run folder of the only entry of `cache`.
+fn run_dir(dir: &Path, cache: &str) -> Option<PathBuf> {
+    let d = std::fs::read_dir(dir.join(cache).join("cases")).ok()?;
+    d.filter_map(|e| e.ok())
+        .map(|e| e.path().join("run"))
+        .next()
+}
+
+/// The time of the checkpoint of the only entry of `cache`, if any.
+fn checkpoint_time(dir: &Path, cache: &str) -> Option<f64> {
+    let p = run_dir(dir, cache)?.join("checkpoint.json");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()?;
+    v["time"].as_f64()
+}
+
+/// Waits until the case in `cache` has a checkpoint past `t` (the process still running).
+fn wait_for_checkpoint(child: &mut Child, dir: &Path, cache: &str, t: f64) -> f64 {
+    let start = Instant::now();
+    loop {
+        if let Some(tc) = checkpoint_time(dir, cache).filter(|&tc| tc > t) {
+            return tc;
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("the case ended ({status}) before a checkpoint past t* = {t}");
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "no checkpoint past t* = {t} after 300 s"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// The last row of the time series of the only entry of `cache`.
+fn last_row(dir: &Path, cache: &str) -> Vec<f64> {
+    let p = run_dir(dir, cache).unwrap().join("timeseries.csv");
+    let t = std::fs::read_to_string(p).unwrap();
+    t.lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+fn signal(child: &Child, sig: &str) {
+    let ok = Command::new("kill")
+        .args([&format!("-{sig}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success());
+}
+
+/// The span of the interrupted runs: long enough to stop one in its middle.
+const END: f64 = 1.0;
+
+/// A run killed (SIGKILL) in its middle resumes from its last checkpoint; one stopped by
+/// SIGTERM or SIGINT writes a checkpoint at the step it was in, exits with 128 + the
+/// signal, leaves no manifest, and resumes. Each ends where an uninterrupted run ends, to
+/// the scheme's tolerance (1e-4 R per step, explicit).
+#[test]
+fn killed_and_stopped_cases_resume_to_the_same_result() {
+    let env = Env::with_text("signals", &tiny_with(false, END));
+    let whole = spawn(&env.dir, &["case", "tiny/a"], "whole");
+    let out = whole.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let reference = last_row(&env.dir, "whole");
+    assert!((reference[0] - END).abs() < 1e-9, "{reference:?}");
+
+    for (sig, code) in [("KILL", None), ("TERM", Some(143)), ("INT", Some(130))] {
+        let cache = format!("cache-{sig}");
+        let mut child = spawn(&env.dir, &["case", "tiny/a"], &cache);
+        let before = wait_for_checkpoint(&mut child, &env.dir, &cache, 0.3 * END);
+        signal(&child, sig);
+        let out = child.wait_with_output().unwrap();
+        let entry = run_dir(&env.dir, &cache).unwrap();
+        let entry = entry.parent().unwrap();
+        assert!(!entry.join("complete.json").exists(), "{sig}: manifest written");
+        let at = checkpoint_time(&env.dir, &cache).unwrap();
+        assert!(at >= before && at < END, "{sig}: checkpoint at {at}");
+        match code {
+            None => assert_eq!(out.status.code(), None, "{sig}: {}", text(&out)),
+            Some(c) => {
+                assert_eq!(out.status.code(), Some(c), "{sig}: {}", text(&out));
+                let err = String::from_utf8_lossy(&out.stderr);
+                assert!(
+                    err.contains(&format!("stopped by SIG{sig} at t* = ")) && !err.contains("panick"),
+                    "{sig}: {}",
+                    text(&out)
+                );
+                // The checkpoint is of the step the signal found, not only of a sample.
+                assert!(
+                    err.contains(&format!("{at:.6}")),
+                    "{sig}: checkpoint at {at}: {}",
+                    text(&out)
+                );
+            }
+        }
+        let again = spawn(&env.dir, &["case", "tiny/a"], &cache)
+            .wait_with_output()
+            .unwrap();
+        assert!(again.status.success(), "{sig}: {}", text(&again));
+        assert!(
+            String::from_utf8_lossy(&again.stderr).contains("resuming from its checkpoint"),
+            "{sig}: {}",
+            text(&again)
+        );
+        assert!(entry.join("complete.json").exists());
+        let row = last_row(&env.dir, &cache);
+        assert_eq!(row.len(), reference.len());
+        // Columns: t, then the observables (D, angles, drifts, energy, ...).
+        for (k, (a, b)) in row.iter().zip(&reference).enumerate() {
+            let tol = 1e-3 * (1.0 + b.abs());
+            assert!(
+                (a - b).abs() <= tol,
+                "{sig}: column {k}: resumed {a} vs uninterrupted {b}"
+            );
+        }
+        // The time series has one row per sample, none twice.
+        let ts = std::fs::read_to_string(entry.join("run/timeseries.csv")).unwrap();
+        let whole_ts =
+            std::fs::read_to_string(run_dir(&env.dir, "whole").unwrap().join("timeseries.csv"))
+                .unwrap();
+        assert_eq!(ts.lines().count(), whole_ts.lines().count(), "{sig}:\n{ts}");
+    }
+}
+
+/// Two `rbcflow run` on one cache at once: each case is computed by one of them (its
+/// progress lines appear once over both), neither fails, both write the same checks.
+#[test]
+fn concurrent_runs_compute_each_case_once() {
+    let env = Env::with_text("concurrent", &tiny_with(false, 0.4));
+    let a = spawn(&env.dir, &["run", "--figures", "fig-a"], "cache");
+    let b = spawn(&env.dir, &["run", "--figures", "fig-b"], "cache");
+    let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
+    assert!(a.status.success(), "{}", text(&a));
+    assert!(b.status.success(), "{}", text(&b));
+    let both = format!(
+        "{}{}",
+        String::from_utf8_lossy(&a.stderr),
+        String::from_utf8_lossy(&b.stderr)
+    );
+    for case in ["tiny/a", "tiny/b"] {
+        let n = both
+            .lines()
+            .filter(|l| l.contains(&format!("{case}: t* = 0.4000")))
+            .count();
+        assert_eq!(n, 1, "{case} computed {n} times:\n{both}");
+    }
+    assert!(!both.contains("corrupt"), "{both}");
+    assert_eq!(env.entries().len(), 2);
+    let checks = |d: &str| std::fs::read_to_string(env.dir.join(d).join("checks.json")).unwrap();
+    assert_eq!(checks("fig-a"), checks("fig-b"));
+    // The entries are complete and valid for a third run, which computes nothing.
+    let c = env.run(&["run", "--figures", "fig-c"]);
+    assert!(c.status.success(), "{}", text(&c));
+    assert!(
+        !String::from_utf8_lossy(&c.stderr).contains("computing"),
+        "{}",
+        text(&c)
+    );
+}
