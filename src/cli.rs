@@ -331,7 +331,9 @@ fn validation(args: ValidationArgs) -> CliResult {
 fn scene(args: SceneArgs) -> CliResult {
     let text = std::fs::read_to_string(&args.file)
         .map_err(|e| format!("cannot read {}: {e}", args.file.display()))?;
-    let resolved = rbcflow::scene::Scene::from_toml(&text)?.resolve()?;
+    let resolved = rbcflow::scene::Scene::from_toml(&text)
+        .and_then(|s| s.resolve())
+        .map_err(|e| format!("{}: {e}", args.file.display()))?;
     for note in &resolved.notes {
         eprintln!("note: {note}");
     }

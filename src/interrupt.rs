@@ -36,7 +36,9 @@ pub fn install() -> std::io::Result<()> {
 
 /// The signal that asked the process to stop, if any.
 pub fn requested() -> Option<i32> {
-    let s = flag().load(Ordering::Relaxed).max(SIGNAL.load(Ordering::Relaxed));
+    let s = flag()
+        .load(Ordering::Relaxed)
+        .max(SIGNAL.load(Ordering::Relaxed));
     (s != 0).then_some(s as i32)
 }
 

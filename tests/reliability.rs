@@ -98,7 +98,10 @@ fn killed_and_stopped_cases_resume_to_the_same_result() {
         let out = child.wait_with_output().unwrap();
         let entry = run_dir(&env.dir, &cache).unwrap();
         let entry = entry.parent().unwrap();
-        assert!(!entry.join("complete.json").exists(), "{sig}: manifest written");
+        assert!(
+            !entry.join("complete.json").exists(),
+            "{sig}: manifest written"
+        );
         let at = checkpoint_time(&env.dir, &cache).unwrap();
         assert!(at >= before && at < END, "{sig}: checkpoint at {at}");
         match code {
@@ -107,7 +110,8 @@ fn killed_and_stopped_cases_resume_to_the_same_result() {
                 assert_eq!(out.status.code(), Some(c), "{sig}: {}", text(&out));
                 let err = String::from_utf8_lossy(&out.stderr);
                 assert!(
-                    err.contains(&format!("stopped by SIG{sig} at t* = ")) && !err.contains("panick"),
+                    err.contains(&format!("stopped by SIG{sig} at t* = "))
+                        && !err.contains("panick"),
                     "{sig}: {}",
                     text(&out)
                 );
@@ -182,4 +186,155 @@ fn concurrent_runs_compute_each_case_once() {
         "{}",
         text(&c)
     );
+}
+
+/// A truncated checkpoint and a garbage manifest are reported, never used, and the case is
+/// computed again; the other entry is untouched.
+#[test]
+fn truncated_checkpoint_and_garbage_manifest_are_not_used() {
+    let env = Env::new("corrupt", false);
+    let r = env.run(&["run"]);
+    assert!(r.status.success(), "{}", text(&r));
+    let checks = std::fs::read(env.dir.join("figures/ci/checks.json")).unwrap();
+    let entries = env.entries();
+    let other = std::fs::read(entries[1].join("run/timeseries.csv")).unwrap();
+    // Entry 0: killed before its manifest with a half-written checkpoint (as a disk
+    // full would leave it, were it not written through a rename).
+    std::fs::remove_file(entries[0].join("complete.json")).unwrap();
+    let cp = entries[0].join("run/checkpoint.json");
+    let text_ = std::fs::read(&cp).unwrap();
+    std::fs::write(&cp, &text_[..text_.len() / 2]).unwrap();
+    let r = env.run(&["run"]);
+    assert!(r.status.success(), "{}", text(&r));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("not usable (unreadable") && err.contains("running from the start"),
+        "{}",
+        text(&r)
+    );
+    assert_eq!(
+        std::fs::read(env.dir.join("figures/ci/checks.json")).unwrap(),
+        checks
+    );
+    // Entry 1: garbage in its manifest.
+    std::fs::write(entries[1].join("complete.json"), b"{\"key\": 3").unwrap();
+    let r = env.run(&["run"]);
+    assert!(r.status.success(), "{}", text(&r));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("unreadable manifest") && err.contains("computing 1 case(s)"),
+        "{}",
+        text(&r)
+    );
+    assert_eq!(
+        std::fs::read(entries[1].join("run/timeseries.csv")).unwrap(),
+        other
+    );
+    assert_eq!(
+        std::fs::read(env.dir.join("figures/ci/checks.json")).unwrap(),
+        checks
+    );
+}
+
+/// Unmounts the tmpfs of [`a_full_disk_loses_nothing_computed`] however the test ends.
+struct Mount(PathBuf);
+
+impl Drop for Mount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+/// A cache on a full file system (a tmpfs of 84 KiB, mounted for the test: needs root, as
+/// the project's machines and CI run): the case that does not fit fails with exit 2 and a
+/// message naming the file; the complete entry beside it is untouched and still used; with
+/// space again, the case is computed.
+#[test]
+fn a_full_disk_loses_nothing_computed() {
+    let env = Env::new("diskfull", false);
+    let pre = env.run(&["case", "tiny/b"]);
+    assert!(pre.status.success(), "{}", text(&pre));
+    let full = env.dir.join("full");
+    std::fs::create_dir_all(&full).unwrap();
+    let m = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=84k", "tmpfs"])
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(
+        m.status.success(),
+        "this test mounts a tmpfs (root needed): {}",
+        text(&m)
+    );
+    let _mount = Mount(full.clone());
+    let copied = Command::new("cp")
+        .args(["-r", "cache/cases", "full/"])
+        .current_dir(&env.dir)
+        .status()
+        .unwrap();
+    assert!(copied.success());
+    let b = env.entries()[0].clone();
+    let b_full = full.join("cases").join(b.file_name().unwrap());
+    let snapshot = |dir: &Path| -> Vec<(String, Vec<u8>)> {
+        let mut v: Vec<_> = std::fs::read_dir(dir.join("run"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .map(|p| (p.display().to_string(), std::fs::read(&p).unwrap()))
+            .collect();
+        v.push((
+            "complete.json".into(),
+            std::fs::read(dir.join("complete.json")).unwrap(),
+        ));
+        v.sort();
+        v
+    };
+    let before = snapshot(&b_full);
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+            .args(args)
+            .args(["--pipeline", "pipeline.toml", "--cache", "full"])
+            .current_dir(&env.dir)
+            .output()
+            .unwrap()
+    };
+    let r = run(&["run", "--figures", "figs"]);
+    assert_eq!(r.status.code(), Some(2), "{}", text(&r));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("No space left on device")
+            && err.contains("full/cases/")
+            && !err.contains("panick"),
+        "{}",
+        text(&r)
+    );
+    assert_eq!(snapshot(&b_full), before, "the complete entry changed");
+    let l = run(&["list"]);
+    let listed = String::from_utf8_lossy(&l.stdout);
+    assert!(
+        listed
+            .lines()
+            .any(|x| x.trim_start().starts_with("b ") && x.ends_with("cached")),
+        "{listed}"
+    );
+    assert!(
+        listed
+            .lines()
+            .any(|x| x.trim_start().starts_with("a ") && x.contains("partial")),
+        "{listed}"
+    );
+    // Space again: the missing case is computed, the other still used as it was.
+    let grow = Command::new("mount")
+        .args(["-o", "remount,size=2m"])
+        .arg(&full)
+        .status()
+        .unwrap();
+    assert!(grow.success());
+    let r = run(&["run", "--figures", "figs"]);
+    assert!(r.status.success(), "{}", text(&r));
+    assert!(
+        String::from_utf8_lossy(&r.stderr).contains("computing 1 case(s)"),
+        "{}",
+        text(&r)
+    );
+    assert_eq!(snapshot(&b_full), before);
 }

@@ -54,7 +54,10 @@ fn submit_writes_an_array_and_a_final_job() {
     ]);
     assert!(dry.status.success(), "{}", text(&dry));
     let out = stdout(&dry);
-    assert!(!env.dir.join("jobs").exists(), "--dry-run wrote the scripts");
+    assert!(
+        !env.dir.join("jobs").exists(),
+        "--dry-run wrote the scripts"
+    );
     let array = printed_script(&out, "cases.sbatch");
     let finish = printed_script(&out, "finish.sbatch");
     let cache = env.dir.join("cache");
@@ -160,7 +163,9 @@ fn submit_writes_an_array_and_a_final_job() {
     let again = env.run(&["submit", "--dry-run", "--scripts", "jobs"]);
     let array2 = printed_script(&stdout(&again), "cases.sbatch");
     assert!(
-        array2.contains("#SBATCH --array=0-0") && array2.contains("tiny/a") && !array2.contains("tiny/b"),
+        array2.contains("#SBATCH --array=0-0")
+            && array2.contains("tiny/a")
+            && !array2.contains("tiny/b"),
         "{array2}"
     );
     // The final job with tiny/a missing: figures not drawn, the checks cannot hold: exit 1,
@@ -179,9 +184,18 @@ fn submit_writes_an_array_and_a_final_job() {
 fn submit_rejects_bad_options() {
     let env = Env::new("submit-bad", false);
     for (args, needle) in [
-        (vec!["--cpus-per-task", "0"], "--cpus-per-task 0: allowed 1 to 4096"),
-        (vec!["--partition", "a b"], "--partition \"a b\": allowed a Slurm name"),
-        (vec!["--account", ""], "--account \"\": allowed a Slurm name"),
+        (
+            vec!["--cpus-per-task", "0"],
+            "--cpus-per-task 0: allowed 1 to 4096",
+        ),
+        (
+            vec!["--partition", "a b"],
+            "--partition \"a b\": allowed a Slurm name",
+        ),
+        (
+            vec!["--account", ""],
+            "--account \"\": allowed a Slurm name",
+        ),
         (vec!["--study", "nope"], "unknown study"),
         (vec!["--profile", "nope"], "unknown profile"),
     ] {
@@ -310,6 +324,11 @@ fn slurm_run_matches_a_local_run() {
         )
         .unwrap()
     };
-    assert_eq!(read("slurm-figures"), read("local-figures"), "{}", log_text());
+    assert_eq!(
+        read("slurm-figures"),
+        read("local-figures"),
+        "{}",
+        log_text()
+    );
     assert!(env.dir.join("slurm-figures/fig99.png").exists());
 }

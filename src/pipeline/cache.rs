@@ -64,7 +64,7 @@ pub enum Status {
 /// Errors of the cache: I/O, or a run that could not start (bad scene).
 #[derive(Debug, thiserror::Error)]
 pub enum CacheError {
-    #[error("cache {path}: {message}")]
+    #[error("{path}: {message}")]
     Io { path: String, message: String },
     #[error("stopped by {signal} while waiting for the lock {path}")]
     Interrupted { signal: String, path: String },
@@ -103,10 +103,15 @@ fn hash_file(path: &Path) -> std::io::Result<(u64, String)> {
 /// Writes `bytes` to `path` through a temporary file and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), CacheError> {
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
-    f.write_all(bytes).map_err(io(&tmp))?;
-    f.sync_all().map_err(io(&tmp))?;
-    drop(f);
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    if let Err(e) = written {
+        // A full disk: `path` keeps its previous content; no partial temporary is left.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(&tmp)(e));
+    }
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 

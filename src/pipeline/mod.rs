@@ -48,7 +48,9 @@ pub enum PipelineError {
     /// Options that cannot be used (contradictory, out of range).
     #[error("{0}")]
     Usage(String),
-    #[error("stopped by {signal}: the cases under way wrote their checkpoints; a rerun resumes them")]
+    #[error(
+        "stopped by {signal}: the cases under way wrote their checkpoints; a rerun resumes them"
+    )]
     Interrupted { signal: String },
 }
 

@@ -24,7 +24,7 @@ pub fn write_checks_json(dir: &Path, rows: &[CheckRow]) -> Result<(), PipelineEr
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     let path = dir.join("checks.json");
     let text = serde_json::to_vec_pretty(rows).expect("rows serialise");
-    write_atomic(&path, &text).map_err(|e| io(&path, e))
+    Ok(write_atomic(&path, &text)?)
 }
 
 fn verdict_cell(r: &CheckRow) -> String {
@@ -209,6 +209,6 @@ pub fn write(
     }
     std::fs::create_dir_all(&o.figures).map_err(|e| io(&o.figures, e))?;
     let path = o.figures.join("REPORT.md");
-    write_atomic(&path, s.as_bytes()).map_err(|e| io(&path, e))?;
+    write_atomic(&path, s.as_bytes())?;
     write_checks_json(&o.figures, rows)
 }

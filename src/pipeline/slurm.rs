@@ -282,12 +282,7 @@ pub fn write(plan: &Plan) -> Result<(), PipelineError> {
     let logs = dir.join("logs");
     std::fs::create_dir_all(&logs).map_err(|e| io(&logs, e))?;
     for sc in plan.array.iter().chain([&plan.finish]) {
-        super::cache::write_atomic(&sc.path, sc.text.as_bytes()).map_err(|e| {
-            PipelineError::Io {
-                path: sc.path.display().to_string(),
-                message: e.to_string(),
-            }
-        })?;
+        super::cache::write_atomic(&sc.path, sc.text.as_bytes())?;
     }
     Ok(())
 }
@@ -326,10 +321,7 @@ pub fn submit(plan: &Plan, sbatch: &str) -> Result<(Option<String>, String), Pip
         Ok(id)
     };
     let array = match &plan.array {
-        Some(a) => Some(run(&[
-            "--parsable".into(),
-            a.path.display().to_string(),
-        ])?),
+        Some(a) => Some(run(&["--parsable".into(), a.path.display().to_string()])?),
         None => None,
     };
     let mut args = vec!["--parsable".to_string()];

@@ -38,19 +38,23 @@ pub fn set_path(table: &mut toml::Table, path: &str, value: toml::Value) -> Resu
     Ok(())
 }
 
-/// Removes `path` from `table` (a missing key is not an error: the result is the same).
+/// Removes `path` from `table`; a path that is not set is an error (a misspelt key would
+/// otherwise change nothing, silently).
 pub fn unset_path(table: &mut toml::Table, path: &str) -> Result<(), SceneError> {
     let keys = split(path)?;
     let (last, parents) = keys.split_last().expect("split returns at least one key");
+    let absent = || SceneError::Inconsistent {
+        key: path.to_string(),
+        message: "nothing to unset: the scene does not set it (a misspelt key?)".into(),
+    };
     let mut t = table;
     for k in parents {
         match t.get_mut(*k) {
             Some(toml::Value::Table(inner)) => t = inner,
-            _ => return Ok(()),
+            _ => return Err(absent()),
         }
     }
-    t.remove(*last);
-    Ok(())
+    t.remove(*last).map(|_| ()).ok_or_else(absent)
 }
 
 fn split(path: &str) -> Result<Vec<&str>, SceneError> {
@@ -114,7 +118,10 @@ mod tests {
     fn unset_removes_a_key() {
         let mut t = base();
         unset_path(&mut t, "flow.rate").unwrap();
-        unset_path(&mut t, "nothing.here").unwrap();
+        for absent in ["nothing.here", "flow.rate", "flow.nope"] {
+            let e = unset_path(&mut t, absent).unwrap_err().to_string();
+            assert!(e.contains(absent) && e.contains("nothing to unset"), "{e}");
+        }
         let s = Scene::from_table(t).unwrap();
         assert_eq!(s.flow.rate, None);
     }

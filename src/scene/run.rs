@@ -394,11 +394,14 @@ impl RunCheckpoint {
     /// truncated checkpoint.
     fn save(&self, path: &Path) -> Result<(), SceneError> {
         let tmp = path.with_extension("json.tmp");
-        let f = File::create(&tmp).map_err(io_err(&tmp))?;
-        let mut w = BufWriter::new(f);
-        serde_json::to_writer(&mut w, self)?;
-        w.flush().map_err(io_err(&tmp))?;
-        drop(w);
+        let written = serde_json::to_vec(self)
+            .map_err(std::io::Error::other)
+            .and_then(|bytes| std::fs::write(&tmp, bytes));
+        if let Err(e) = written {
+            // A full disk: the previous checkpoint stays as it was.
+            let _ = std::fs::remove_file(&tmp);
+            return Err(io_err(&tmp)(e));
+        }
         std::fs::rename(&tmp, path).map_err(io_err(path))
     }
 }
@@ -698,8 +701,8 @@ fn run_from(
         "control_points": shape.surface.n_control_points(),
         "error": summary.error,
     });
-    let f = File::create(&json_path).map_err(io_err(&json_path))?;
-    serde_json::to_writer_pretty(BufWriter::new(f), &doc)?;
+    let bytes = serde_json::to_vec_pretty(&doc)?;
+    std::fs::write(&json_path, bytes).map_err(io_err(&json_path))?;
     if let Some(e) = failure {
         return Err(e);
     }
