@@ -202,6 +202,16 @@ struct ShapeArgs {
 const MAX_TOTAL_LEVEL: usize = 8;
 
 pub fn run(cli: Cli) -> CliResult {
+    // The commands that run cases stop cleanly on SIGINT/SIGTERM (checkpoint, then exit
+    // 128 + signal); the others keep the default (an immediate stop).
+    if matches!(
+        cli.command,
+        Command::Run(_) | Command::Case(_) | Command::Scene(_)
+    ) {
+        if let Err(e) = rbcflow::interrupt::install() {
+            eprintln!("warning: no clean stop on SIGINT/SIGTERM: {e}");
+        }
+    }
     match cli.command {
         Command::Run(a) => crate::pipeline_cli::run(a),
         Command::List(a) => crate::pipeline_cli::list(a),
@@ -239,7 +249,7 @@ pub fn run(cli: Cli) -> CliResult {
             let mut samples = 0usize;
             let mut log = |o: &rbcflow::observe::Observables| {
                 // One line per 10 samples (the bench samples 200 times per period: 5 % of it).
-                if samples % 10 == 0 {
+                if samples.is_multiple_of(10) {
                     eprintln!(
                         "t* = {:.1}  theta/pi = {:.4}  wall {:.0} s",
                         o.t,

@@ -9,9 +9,6 @@ use clap::Parser;
 
 fn main() -> ExitCode {
     let args = cli::Cli::parse();
-    if let Err(e) = rbcflow::interrupt::install() {
-        eprintln!("warning: no clean stop on SIGINT/SIGTERM: {e}");
-    }
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if e.is::<pipeline_cli::ChecksFailed>() => {

@@ -148,7 +148,7 @@ pub fn resolve_study(
         pstudy
             .cases
             .as_ref()
-            .map_or(true, |c| c.iter().any(|x| x == n))
+            .is_none_or(|c| c.iter().any(|x| x == n))
     };
     let skey = format!("studies.{study_name}");
     for k in POINT_KEYS {

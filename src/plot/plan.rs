@@ -112,7 +112,7 @@ fn plan_panel(
     if all_points().next().is_none() {
         return Err(PlotError::EmptyPanel { panel: index });
     }
-    let within = |v: f64, r: Option<(f64, f64)>| r.map_or(true, |(lo, hi)| v >= lo && v <= hi);
+    let within = |v: f64, r: Option<(f64, f64)>| r.is_none_or(|(lo, hi)| v >= lo && v <= hi);
     let refs = |vertical: bool| {
         panel
             .ref_lines

@@ -75,7 +75,7 @@ pub enum SceneError {
     #[error("cannot resume from {path}: {why}")]
     Resume { path: String, why: String },
     /// Stopped by a signal ([`crate::interrupt`]) after writing its checkpoint.
-    #[error("stopped by {} at t* = {time:.6}; checkpoint {checkpoint} written, a rerun resumes from it", crate::interrupt::name(*signal))]
+    #[error("stopped by {} at t* = {time:.6}; checkpoint {checkpoint} written (the next `rbcflow run` or `case` resumes it; `rbcflow scene` with --resume)", crate::interrupt::name(*signal))]
     Interrupted {
         signal: i32,
         time: f64,
