@@ -52,6 +52,9 @@ enum Command {
     Check(crate::pipeline_cli::RunArgs),
     /// Compute one case (study/case) into the cache (what a cluster job calls).
     Case(crate::pipeline_cli::CaseArgs),
+    /// Submit the missing cases to Slurm: a job array (one `rbcflow case` per task) and a
+    /// final job (figures, checks) after it; --dry-run prints the scripts.
+    Submit(crate::pipeline_cli::SubmitArgs),
 }
 
 #[derive(clap::Args, Debug)]
@@ -199,12 +202,23 @@ struct ShapeArgs {
 const MAX_TOTAL_LEVEL: usize = 8;
 
 pub fn run(cli: Cli) -> CliResult {
+    // The commands that run cases stop cleanly on SIGINT/SIGTERM (checkpoint, then exit
+    // 128 + signal); the others keep the default (an immediate stop).
+    if matches!(
+        cli.command,
+        Command::Run(_) | Command::Case(_) | Command::Scene(_)
+    ) {
+        if let Err(e) = rbcflow::interrupt::install() {
+            eprintln!("warning: no clean stop on SIGINT/SIGTERM: {e}");
+        }
+    }
     match cli.command {
         Command::Run(a) => crate::pipeline_cli::run(a),
         Command::List(a) => crate::pipeline_cli::list(a),
         Command::Figures(a) => crate::pipeline_cli::figures(a),
         Command::Check(a) => crate::pipeline_cli::check(a),
         Command::Case(a) => crate::pipeline_cli::case(a),
+        Command::Submit(a) => crate::pipeline_cli::submit(a),
         Command::Shape(args) => shape(args),
         Command::Bench(BenchCommand::Stokes { levels, lambdas }) => bench_stokes(&levels, &lambdas),
         Command::Bench(BenchCommand::Membrane { levels }) => {
@@ -235,7 +249,7 @@ pub fn run(cli: Cli) -> CliResult {
             let mut samples = 0usize;
             let mut log = |o: &rbcflow::observe::Observables| {
                 // One line per 10 samples (the bench samples 200 times per period: 5 % of it).
-                if samples % 10 == 0 {
+                if samples.is_multiple_of(10) {
                     eprintln!(
                         "t* = {:.1}  theta/pi = {:.4}  wall {:.0} s",
                         o.t,
@@ -327,7 +341,9 @@ fn validation(args: ValidationArgs) -> CliResult {
 fn scene(args: SceneArgs) -> CliResult {
     let text = std::fs::read_to_string(&args.file)
         .map_err(|e| format!("cannot read {}: {e}", args.file.display()))?;
-    let resolved = rbcflow::scene::Scene::from_toml(&text)?.resolve()?;
+    let resolved = rbcflow::scene::Scene::from_toml(&text)
+        .and_then(|s| s.resolve())
+        .map_err(|e| format!("{}: {e}", args.file.display()))?;
     for note in &resolved.notes {
         eprintln!("note: {note}");
     }

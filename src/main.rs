@@ -17,7 +17,12 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            // Stopped by a signal after writing the checkpoints: 128 + the signal, as a
+            // shell reports it (130 for SIGINT, 143 for SIGTERM).
+            match rbcflow::interrupt::requested() {
+                Some(s) => ExitCode::from((128 + s) as u8),
+                None => ExitCode::from(2),
+            }
         }
     }
 }

@@ -393,15 +393,30 @@ impl RunCheckpoint {
         Ok(c)
     }
 
+    /// Takes the state of the accepted step `cp` (and the bilayer markers advanced to it).
+    fn record(&mut self, cp: &Checkpoint, bilayer: &LayerMarkers, wall_s: f64) {
+        self.time = cp.time;
+        self.positions.clone_from(&cp.state.positions);
+        self.bilayer_reference
+            .clone_from(&cp.state.bilayer_reference);
+        self.resume.next_step = cp.next_step;
+        self.resume.stats = *cp.stats;
+        self.wall_s = wall_s;
+        self.bilayer = bilayer.state().clone();
+    }
+
     /// Written to a temporary file and renamed, so that an interruption never leaves a
     /// truncated checkpoint.
     fn save(&self, path: &Path) -> Result<(), SceneError> {
         let tmp = path.with_extension("json.tmp");
-        let f = File::create(&tmp).map_err(io_err(&tmp))?;
-        let mut w = BufWriter::new(f);
-        serde_json::to_writer(&mut w, self)?;
-        w.flush().map_err(io_err(&tmp))?;
-        drop(w);
+        let written = serde_json::to_vec(self)
+            .map_err(std::io::Error::other)
+            .and_then(|bytes| std::fs::write(&tmp, bytes));
+        if let Err(e) = written {
+            // A full disk: the previous checkpoint stays as it was.
+            let _ = std::fs::remove_file(&tmp);
+            return Err(io_err(&tmp)(e));
+        }
         std::fs::rename(&tmp, path).map_err(io_err(path))
     }
 }
@@ -539,6 +554,23 @@ fn run_from(
                 &cp.state.positions,
                 &cp.evaluation.bilayer_velocity,
             );
+            // A stop requested by a signal: the state of this accepted step is the
+            // checkpoint (an output time's samples are then taken again on resume).
+            if let Some(signal) = crate::interrupt::requested() {
+                if Some(t) != resumed_at {
+                    ck.record(cp, &bilayer, wall_before + wall.elapsed().as_secs_f64());
+                    if let Err(e) = ck.save(&checkpoint_path) {
+                        failure = Some(e);
+                        return false;
+                    }
+                }
+                failure = Some(SceneError::Interrupted {
+                    signal,
+                    time: t,
+                    checkpoint: checkpoint_path.display().to_string(),
+                });
+                return false;
+            }
             // Not an output time, or the resumed checkpoint itself (already written).
             if !cp.output || Some(t) == resumed_at {
                 return true;
@@ -614,13 +646,7 @@ fn run_from(
                 }
                 ck.snap_index += 1;
             }
-            ck.time = t;
-            ck.positions.clone_from(&cp.state.positions);
-            ck.bilayer_reference.clone_from(&cp.state.bilayer_reference);
-            ck.resume.next_step = cp.next_step;
-            ck.resume.stats = *cp.stats;
-            ck.wall_s = wall_before + wall.elapsed().as_secs_f64();
-            ck.bilayer = bilayer.state().clone();
+            ck.record(cp, &bilayer, wall_before + wall.elapsed().as_secs_f64());
             if let Err(e) = ck.save(&checkpoint_path) {
                 failure = Some(e);
                 return false;
@@ -690,8 +716,8 @@ fn run_from(
         "control_points": shape.surface.n_control_points(),
         "error": summary.error,
     });
-    let f = File::create(&json_path).map_err(io_err(&json_path))?;
-    serde_json::to_writer_pretty(BufWriter::new(f), &doc)?;
+    let bytes = serde_json::to_vec_pretty(&doc)?;
+    std::fs::write(&json_path, bytes).map_err(io_err(&json_path))?;
     if let Some(e) = failure {
         return Err(e);
     }
