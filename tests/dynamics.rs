@@ -1077,6 +1077,118 @@ fn linearization_includes_the_tension_projection() {
     assert!(worst < 1e-5, "{worst:e}");
 }
 
+/// A smooth displacement of amplitude `a` of the control points (a shape away from the
+/// reference of every layer, so that elastic forces and `dM`, `dPi` terms are nonzero).
+fn displaced(control: &[Point], a: f64) -> Vec<Point> {
+    control
+        .iter()
+        .map(|p| p + a * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
+        .collect()
+}
+
+/// The regularised vesicle mesh (`VesicleMesh::Regularised`): the nodes move with `V = v +
+/// Pi (r - v)`, `r = k M^-1 F_mesh`. Without bending and flow the lipid velocity is `v = 0`
+/// at every shape, so `dV/dX = Pi dr/dX + d(Pi)/dX [r]` exactly: `J` against central
+/// differences of the full mesh velocity, on the initial shape (`r = 0`: only `Pi k M^-1
+/// H_mesh`) and on a displaced one (`r != 0`: also `dM r` and the variation of `Pi`).
+/// Before the mesh term was in `J` the error was 1 (`J = 0` there).
+#[test]
+fn linearization_includes_the_vesicle_mesh_regularisation() {
+    let mut params = ModelParams::paper(ModelKind::Vesicle);
+    params.bilayer.bending = 0.0;
+    assert_eq!(
+        params.vesicle_mesh,
+        rbcflow::model::VesicleMesh::Regularised
+    );
+    let (shape, model) = discocyte_at_rest(params);
+    let mut rng = rbcflow::membrane::check::Xorshift::new(7);
+    for a in [0.0, 0.05] {
+        let state = model.initial_state(&displaced(&shape.control, a));
+        let worst = linearization_error(&model, &state, &mut rng);
+        println!(
+            "linearisation, regularised vesicle mesh, level 1, displacement {a}: |J v - dV/dX v| / |dV/dX v| = {worst:.2e}"
+        );
+        assert!(worst < 1e-5, "displacement {a}: {worst:e}");
+    }
+}
+
+/// The sliding velocity in `J` (vesicle-capsule, no bending, no flow, `C_f* = 1`): at the
+/// cytoskeleton's reference shape `F = 0`, and the whole `J` (tension projection and
+/// sliding `(1/C_f) Pi M^-1 H_SC`) is the exact derivative of the mesh velocity; before
+/// sliding was in `J` the error there was of order one. On a displaced shape the terms of
+/// the Stokes part that `J` leaves out appear, so there the sliding part alone,
+/// [`Model::sliding_jacobian`], is compared with central differences of `w = v_SC - v_BL`
+/// (this exercises `dM r` and the variation of `Pi`), for both double layers.
+#[test]
+fn linearization_includes_sliding() {
+    let mut rng = rbcflow::membrane::check::Xorshift::new(9);
+    for kind in [ModelKind::VesicleCapsule, ModelKind::CapsuleCapsule] {
+        let mut params = ModelParams::paper(kind);
+        params.bilayer.bending = 0.0;
+        params.friction = 1.0;
+        let (shape, model) = discocyte_at_rest(params);
+        if kind == ModelKind::VesicleCapsule {
+            let state = model.initial_state(&shape.control);
+            let worst = linearization_error(&model, &state, &mut rng);
+            let mut off = params;
+            off.sliding = false;
+            let (_, no_sliding) = discocyte_at_rest(off);
+            // J without the sliding term against the velocity with sliding.
+            let lin = no_sliding.linearize(&state).unwrap();
+            let with = model.linearize(&state).unwrap();
+            let v: Vec<f64> = (0..3 * state.positions.len())
+                .map(|_| rng.next_f64())
+                .collect();
+            let (a, b) = (lin.mul_vec(&v), with.mul_vec(&v));
+            let gap = (a.iter().zip(&b).map(|(x, y)| (x - y).powi(2)).sum::<f64>()
+                / b.iter().map(|y| y * y).sum::<f64>())
+            .sqrt();
+            println!(
+                "linearisation with sliding, vesicle-capsule at rest, C_f* = 1: |J v - dV/dX v| / |dV/dX v| = {worst:.2e} (J without sliding differs by {gap:.2e})"
+            );
+            assert!(worst < 1e-5, "{worst:e}");
+            assert!(gap > 1e-2, "{gap:e}");
+        }
+        let state = model.initial_state(&displaced(&shape.control, 0.05));
+        let jac = model.sliding_jacobian(&state).unwrap();
+        let w = 3 * state.positions.len();
+        let sliding = |y: &[f64]| -> Vec<f64> {
+            let e = model.evaluate(&model.unflatten(y).unwrap()).unwrap();
+            e.cytoskeleton_velocity
+                .iter()
+                .zip(&e.bilayer_velocity)
+                .flat_map(|(a, b)| {
+                    let d = a - b;
+                    [d.x, d.y, d.z]
+                })
+                .collect()
+        };
+        let mut worst = 0.0f64;
+        for _ in 0..2 {
+            let v: Vec<f64> = (0..w).map(|_| rng.next_f64()).collect();
+            let d = 1e-6;
+            let shift = |s: f64| -> Vec<f64> {
+                let mut y = state.flatten();
+                y[..w].iter_mut().zip(&v).for_each(|(a, b)| *a += s * b);
+                sliding(&y)
+            };
+            let (p, m) = (shift(d), shift(-d));
+            let fd: Vec<f64> = p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * d)).collect();
+            let jv: Vec<f64> = jac
+                .chunks(w)
+                .map(|row| row.iter().zip(&v).map(|(a, b)| a * b).sum())
+                .collect();
+            let num: f64 = jv.iter().zip(&fd).map(|(a, b)| (a - b).powi(2)).sum();
+            let den: f64 = fd.iter().map(|b| b * b).sum();
+            worst = worst.max((num / den).sqrt());
+        }
+        println!(
+            "sliding part of J, {kind:?}, level 1, displaced, C_f* = 1: |J_w v - dw/dX v| / |dw/dX v| = {worst:.2e}"
+        );
+        assert!(worst < 1e-5, "{kind:?}: {worst:e}");
+    }
+}
+
 /// The stretching case of the sliding tests: a level-1 discocyte (axis y) with the
 /// `[model]` section `model`, in axisymmetric extension along z at rate 0.646, lambda =
 /// 0.4 (the paper's extension study), linearly implicit, to `end`, sampled every 0.1.

@@ -1205,3 +1205,82 @@ fn force_jacobian_matches_directional_derivatives() {
         assert!(asym / norm < 1e-6, "level {level}: {:e}", asym / norm);
     }
 }
+
+/// The variation of the tangential projector with the geometry,
+/// `Sliding::projection_derivative(u)` = `d(Pi(X) u)/dX` at fixed `u` (used by the
+/// linearisation of the vesicle's mesh motion), against central differences (step 1e-6)
+/// along random directions, on a smoothly deformed discocyte at level 1 for a field `u`
+/// with large tangential and normal parts (a rotation plus a normal field). Also checks
+/// that the dense projector `tangential_part_columns` is the GMRES one.
+#[test]
+fn projection_derivative_matches_central_differences() {
+    let (shape, quad) = build(ShapeKind::Biconcave, 1);
+    let cur: Vec<Point> = shape
+        .control
+        .iter()
+        .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
+        .collect();
+    let n = cur.len();
+    let u: Vec<Point> = cur
+        .iter()
+        .map(|x| Point::new(-x.y, x.x, 0.1 * x.z) + 0.3 * x)
+        .collect();
+    let project = |x: &[Point]| -> Vec<Point> {
+        let mass = Arc::new(MassMatrix::new(&quad, x).unwrap());
+        Sliding::new(quad.clone(), x, mass)
+            .unwrap()
+            .tangential_part(&u)
+            .unwrap()
+    };
+    let mass = Arc::new(MassMatrix::new(&quad, &cur).unwrap());
+    let sliding = Sliding::new(quad.clone(), &cur, mass).unwrap();
+    // Dense against GMRES projector on u.
+    let mut col: Vec<f64> = u.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+    sliding.tangential_part_columns(&mut col, 1);
+    let pu = project(&cur);
+    let dense_err = pu
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (p - Point::new(col[3 * i], col[3 * i + 1], col[3 * i + 2])).norm())
+        .fold(0.0, f64::max);
+    let d = sliding.projection_derivative(&u).unwrap();
+    let w = 3 * n;
+    let mut rng = Xorshift::new(11);
+    let mut worst = 0.0f64;
+    for _ in 0..3 {
+        let dir: Vec<Point> = (0..n).map(|_| rng.point()).collect();
+        let h = 1e-6;
+        let shifted = |s: f64| -> Vec<Point> {
+            let x: Vec<Point> = cur.iter().zip(&dir).map(|(a, b)| a + b * s).collect();
+            project(&x)
+        };
+        let (p, m) = (shifted(h), shifted(-h));
+        let fd: Vec<f64> = p
+            .iter()
+            .zip(&m)
+            .flat_map(|(a, b)| {
+                let v = (a - b) / (2.0 * h);
+                [v.x, v.y, v.z]
+            })
+            .collect();
+        let flat: Vec<f64> = dir.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let jd: Vec<f64> = (0..w)
+            .map(|r| {
+                d[r * w..(r + 1) * w]
+                    .iter()
+                    .zip(&flat)
+                    .map(|(a, b)| a * b)
+                    .sum()
+            })
+            .collect();
+        let num: f64 = jd.iter().zip(&fd).map(|(a, b)| (a - b).powi(2)).sum();
+        let den: f64 = fd.iter().map(|b| b * b).sum();
+        worst = worst.max((num / den).sqrt());
+    }
+    println!(
+        "projector: dense vs GMRES {dense_err:.1e} (|Pi u| {:.2}); d(Pi u)/dX against central differences: {worst:.2e}",
+        max_norm(&pu)
+    );
+    assert!(dense_err < 1e-10 * max_norm(&pu), "{dense_err:e}");
+    assert!(worst < 1e-6, "{worst:e}");
+}

@@ -76,15 +76,25 @@
 //! one quadrature pass), the area gradient and one solve for `z`; per projection one
 //! solve, i.e. about twice as many mass solves as iterations.
 //!
-//! The pure vesicle's mesh ([`crate::model::VesicleMesh::Normal`]) uses the same
-//! projector: nodes move with `v - Pi v`, whose weak normal velocity and area rate are
-//! exactly those of the lipid velocity `v`.
+//! The pure vesicle's mesh ([`crate::model::VesicleMesh`]) uses the same projector: nodes
+//! move with `v + Pi (r - v)` (`r` a mesh-regularising velocity, `0` for `Normal`), whose
+//! weak normal velocity and area rate are exactly those of the lipid velocity `v`.
+//!
+//! # Derivatives for the linearisation
+//!
+//! [`Sliding::tangential_part_columns`] applies `Pi` to many columns through the dense
+//! Schur complement; [`Sliding::projection_derivative`] and [`Sliding::mass_variation`] give
+//! the variations of `Pi u` and `M l` with the control points, so that `d(Pi(X) M(X)^-1
+//! F(X))/dX` is exact (`src/model/linearize.rs`; checked against central differences in
+//! `tests/membrane.rs` and `tests/dynamics.rs`).
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
+
+use rayon::prelude::*;
 
 use super::mass::weighted_masses;
 use super::{MassMatrix, MembraneError, MembraneQuadrature};
-use crate::linalg::{gmres_preconditioned, CsrMatrix, GmresParams};
+use crate::linalg::{gmres_preconditioned, CsrMatrix, DenseLu, DenseMatrix, GmresParams};
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
 
@@ -114,6 +124,19 @@ pub struct Sliding {
     area_gradient: Vec<Point>,
     /// `z = P_C M^-1 g` and `g . z`; `None` when `g` is in the row space of `C`.
     area_mode: Option<(Vec<Point>, f64)>,
+    /// `L = M^-1 C^T` and the LU of `S = C L`, built on first use by the dense operations
+    /// of the linearisation ([`Sliding::tangential_part_columns`],
+    /// [`Sliding::projection_derivative`]).
+    dense: OnceLock<Arc<DenseProjector>>,
+}
+
+/// The dense parts of the projector (`n` mass solves and an `n x n` LU).
+#[derive(Debug)]
+struct DenseProjector {
+    /// `L = M^-1 C^T`, `3n x n`.
+    l: DenseMatrix,
+    /// LU of `S = C M^-1 C^T`.
+    s: DenseLu,
 }
 
 /// Checks `0 < C_f <= +inf` (NaN rejected).
@@ -149,6 +172,7 @@ impl Sliding {
             normal_mass,
             area_gradient,
             area_mode: None,
+            dense: OnceLock::new(),
         };
         let u = op.mass.solve(&op.area_gradient);
         let z = op.project_weak_normal(&u)?;
@@ -221,6 +245,310 @@ impl Sliding {
             p.iter_mut().zip(z).for_each(|(a, b)| *a -= b * s);
         }
         Ok(p)
+    }
+
+    /// `L = M^-1 C^T` and the LU of `S`, built once.
+    fn dense(&self) -> &DenseProjector {
+        self.dense.get_or_init(|| {
+            let n = self.quad.n_control();
+            let w = 3 * n;
+            let cols: Vec<Vec<Point>> = (0..n)
+                .into_par_iter()
+                .map(|k| {
+                    let mut e = vec![0.0; n];
+                    e[k] = 1.0;
+                    self.lift(&e)
+                })
+                .collect();
+            let l = DenseMatrix::from_fn(w, n, |r, k| cols[k][r / 3][r % 3]);
+            // S = C L: column k is C applied to column k of L.
+            let s_cols: Vec<Vec<f64>> = cols.par_iter().map(|col| self.apply_c(col)).collect();
+            let s = DenseMatrix::from_fn(n, n, |j, k| s_cols[k][j]).lu();
+            Arc::new(DenseProjector { l, s })
+        })
+    }
+
+    /// `C Y` (`n x m`) for a row-major `3n x m` matrix `y`.
+    fn c_columns(&self, y: &[f64], m: usize) -> Vec<f64> {
+        let n = self.quad.n_control();
+        let mut cy = vec![0.0; n * m];
+        cy.par_chunks_mut(m).enumerate().for_each(|(k, row)| {
+            for (c, mat) in self.normal_mass.iter().enumerate() {
+                for (i, v) in mat.row(k) {
+                    let yr = &y[(3 * i + c) * m..(3 * i + c + 1) * m];
+                    row.iter_mut().zip(yr).for_each(|(o, a)| *o += v * a);
+                }
+            }
+        });
+        cy
+    }
+
+    /// `L S^-1 B` (`3n x m`) for a row-major `n x m` matrix `b`.
+    fn lift_solved_columns(&self, b: &[f64], m: usize) -> Vec<f64> {
+        let d = self.dense();
+        let n = self.quad.n_control();
+        let mu = d.s.solve_matrix(&DenseMatrix::from_row_major(n, m, b));
+        d.l.matmul(&mu).to_row_major()
+    }
+
+    /// `P_C Y = Y - L S^-1 C Y` on the columns of a row-major `3n x m` matrix, in place.
+    fn project_weak_normal_columns(&self, y: &mut [f64], m: usize) {
+        let cy = self.c_columns(y, m);
+        let lmu = self.lift_solved_columns(&cy, m);
+        y.par_iter_mut().zip(&lmu).for_each(|(a, b)| *a -= b);
+    }
+
+    /// `Pi Y` for every column of the row-major `3n x m` matrix `y` (rows on the flat
+    /// coordinates `3 i + a`), in place: the same projector as
+    /// [`Sliding::tangential_part`], applied through the dense Schur complement `S = C
+    /// M^-1 C^T` (`n` mass solves and an `n x n` LU, built once per operator) instead of
+    /// one GMRES per column. For the linearisation of the mesh motion
+    /// (`src/model/linearize.rs`); cost `O(n^2 m)`.
+    pub fn tangential_part_columns(&self, y: &mut [f64], m: usize) {
+        let n = self.quad.n_control();
+        assert_eq!(y.len(), 3 * n * m, "a 3n x m matrix, n = {n}, m = {m}");
+        self.project_weak_normal_columns(y, m);
+        if let Some((z, gz)) = &self.area_mode {
+            // Pi u = P_C u - z (g . P_C u)/(g . z), column by column.
+            let s = self.dot_columns(&self.area_gradient, y, m);
+            y.par_chunks_mut(m).enumerate().for_each(|(r, row)| {
+                let zr = z[r / 3][r % 3] / gz;
+                row.iter_mut().zip(&s).for_each(|(a, b)| *a -= zr * b);
+            });
+        }
+    }
+
+    /// `a^T Y` (length `m`) for a field `a` and a row-major `3n x m` matrix `y`.
+    fn dot_columns(&self, a: &[Point], y: &[f64], m: usize) -> Vec<f64> {
+        let mut s = vec![0.0; m];
+        for (i, g) in a.iter().enumerate() {
+            for c in 0..3 {
+                let yr = &y[(3 * i + c) * m..(3 * i + c + 1) * m];
+                s.iter_mut().zip(yr).for_each(|(o, v)| *o += g[c] * v);
+            }
+        }
+        s
+    }
+
+    /// The variations with the geometry of the operators of the projector, as matrices
+    /// acting on a displacement `dX` of the control points (flat `3 j + b`). With the area
+    /// vector `A = a_1 x a_2` (`n dS = A dxi`) and its variation `dA = sum_j (N_j,1 dX_j x
+    /// a_2 + a_1 x N_j,2 dX_j)`:
+    ///
+    /// ```text
+    /// (dM l)_k     = int N_k l (n . dA) dxi           (3n x 3n, for a field l)
+    /// (dC^T mu)_i  = int N_i mu dA dxi                (3n x 3n, for a scalar field mu)
+    /// (dC p)_k     = int N_k p . dA dxi               (n x 3n, for a field p)
+    /// ```
+    ///
+    /// Returns `alpha dM l + beta dC^T mu` (with `extra` added, if given) and `dC p`.
+    fn variations(
+        &self,
+        (alpha, l): (f64, &[Point]),
+        (beta, mu): (f64, &[f64]),
+        p: &[Point],
+        extra: Option<&CsrMatrix>,
+    ) -> Result<(CsrMatrix, CsrMatrix), MembraneError> {
+        type Triplets = Vec<(usize, usize, f64)>;
+        let n = self.quad.n_control();
+        let pts = self.quad.points(&self.ctrl)?;
+        let tab = self.quad.tabulation();
+        let parts: Vec<(Triplets, Triplets)> = tab
+            .elements
+            .par_iter()
+            .enumerate()
+            .map(|(e, row)| {
+                let (mut big, mut small) = (Vec::new(), Vec::new());
+                for (k, q) in row.iter().enumerate() {
+                    let (sp, wj) = &pts[self.quad.offset(e) + k];
+                    let w = wj / sp.jacobian();
+                    let nrm = sp.normal();
+                    let b = &q.basis;
+                    let lq: Point = b
+                        .indices
+                        .iter()
+                        .zip(&b.value)
+                        .map(|(&i, &v)| l[i] * v)
+                        .sum();
+                    let mq: f64 = b
+                        .indices
+                        .iter()
+                        .zip(&b.value)
+                        .map(|(&i, &v)| mu[i] * v)
+                        .sum();
+                    let pq: Point = b
+                        .indices
+                        .iter()
+                        .zip(&b.value)
+                        .map(|(&i, &v)| p[i] * v)
+                        .sum();
+                    for (sj, &j) in b.indices.iter().enumerate() {
+                        let (d1, d2) = (b.d1[0][sj], b.d1[1][sj]);
+                        // dA = T_j dX_j, T_j x = d1 (x x a_2) + d2 (a_1 x x); n . dA =
+                        // s_j . dX_j with s_j = d1 (a_2 x n) + d2 (n x a_1).
+                        let sv = d1 * sp.a2.cross(&nrm) + d2 * nrm.cross(&sp.a1);
+                        // Columns of T_j: T_j e_c.
+                        let t: [Point; 3] = std::array::from_fn(|c| {
+                            let mut ec = Point::zeros();
+                            ec[c] = 1.0;
+                            d1 * ec.cross(&sp.a2) + d2 * sp.a1.cross(&ec)
+                        });
+                        // (p . T_j e_c) for dC p.
+                        let pt: [f64; 3] = std::array::from_fn(|c| pq.dot(&t[c]));
+                        for (si, &i) in b.indices.iter().enumerate() {
+                            let ni = w * b.value[si];
+                            for c in 0..3 {
+                                let col = 3 * j + c;
+                                for a in 0..3 {
+                                    let v = alpha * ni * lq[a] * sv[c] + beta * ni * mq * t[c][a];
+                                    if v != 0.0 {
+                                        big.push((3 * i + a, col, v));
+                                    }
+                                }
+                                let v = ni * pt[c];
+                                if v != 0.0 {
+                                    small.push((i, col, v));
+                                }
+                            }
+                        }
+                    }
+                }
+                (big, small)
+            })
+            .collect();
+        let (mut big, mut small): (Triplets, Triplets) = (Vec::new(), Vec::new());
+        for (b, s) in parts {
+            big.extend(b);
+            small.extend(s);
+        }
+        if let Some(x) = extra {
+            for r in 0..x.nrows() {
+                big.extend(x.row(r).map(|(c, v)| (r, c, v)));
+            }
+        }
+        Ok((
+            CsrMatrix::from_triplets(3 * n, 3 * n, &big),
+            CsrMatrix::from_triplets(n, 3 * n, &small),
+        ))
+    }
+
+    /// `(M^-1 (x) I_3) A` for a sparse `3n x 3n` matrix `a`, dense row-major.
+    fn mass_solve_columns(&self, a: &CsrMatrix) -> Vec<f64> {
+        let n = self.quad.n_control();
+        let w = 3 * n;
+        let at = a.transpose();
+        let cols: Vec<Vec<Point>> = (0..w)
+            .into_par_iter()
+            .map(|j| {
+                let mut c = vec![Point::zeros(); n];
+                for (r, v) in at.row(j) {
+                    c[r / 3][r % 3] = v;
+                }
+                self.mass.solve(&c)
+            })
+            .collect();
+        let mut out = vec![0.0; w * w];
+        out.par_chunks_mut(w).enumerate().for_each(|(r, row)| {
+            for (j, o) in row.iter_mut().enumerate() {
+                *o = cols[j][r / 3][r % 3];
+            }
+        });
+        out
+    }
+
+    /// `d(M) l` as a `3n x 3n` matrix acting on `dX` ([`Sliding::variations`]): with it,
+    /// `d(M^-1 F) = M^-1 (dF - dM (M^-1 F))`.
+    pub fn mass_variation(&self, l: &[Point]) -> Result<CsrMatrix, MembraneError> {
+        self.quad.check_field("field", l)?;
+        let n = self.quad.n_control();
+        Ok(self
+            .variations(
+                (1.0, l),
+                (0.0, &vec![0.0; n]),
+                &vec![Point::zeros(); n],
+                None,
+            )?
+            .0)
+    }
+
+    /// `d(Pi u)/dX` at fixed `u` (the variation of the projector with the geometry),
+    /// dense row-major `3n x 3n`. With `mu = S^-1 C u`, `l = L mu`, `p = P_C u = u - l`
+    /// (`L = M^-1 C^T`), differentiating `M l = C^T mu`, `S mu = C u`:
+    ///
+    /// ```text
+    /// d(P_C u) = P_C M^-1 (dM l - dC^T mu) - L S^-1 dC p,
+    /// ```
+    ///
+    /// and for the area step `Pi u = p - z sigma`, `sigma = g.p/g.z`, `z = P_C M^-1 g`:
+    /// `d(Pi u) = dp - sigma dz - z dsigma` with `dz = P_C M^-1 (H_S - dM z - dC^T mu_z)
+    /// - L S^-1 dC z` (`mu_z = S^-1 C M^-1 g`, `H_S = d^2 S_h/dX^2 = dg/dX`) and `dsigma =
+    /// (p^T H_S + g^T dp - sigma (z^T H_S + g^T dz))/g.z`. Checked against central
+    /// differences (`tests/membrane.rs`).
+    pub fn projection_derivative(&self, u: &[Point]) -> Result<Vec<f64>, MembraneError> {
+        self.quad.check_field("field", u)?;
+        let n = self.quad.n_control();
+        let w = 3 * n;
+        let d = self.dense();
+        let mu = d.s.solve(&self.apply_c(u));
+        let lmu = d.l.mul_vec(&mu);
+        let l: Vec<Point> = lmu
+            .chunks(3)
+            .map(|c| Point::new(c[0], c[1], c[2]))
+            .collect();
+        let p: Vec<Point> = u.iter().zip(&l).map(|(a, b)| a - b).collect();
+        // dp = P_C M^-1 A - L S^-1 B, A = dM l - dC^T mu, B = dC p.
+        let dp_of = |a: &CsrMatrix, b: &CsrMatrix| -> Vec<f64> {
+            let mut y = self.mass_solve_columns(a);
+            self.project_weak_normal_columns(&mut y, w);
+            let bd: Vec<f64> = {
+                let mut dense = vec![0.0; n * w];
+                for r in 0..n {
+                    for (c, v) in b.row(r) {
+                        dense[r * w + c] += v;
+                    }
+                }
+                dense
+            };
+            let lb = self.lift_solved_columns(&bd, w);
+            y.par_iter_mut().zip(&lb).for_each(|(o, v)| *o -= v);
+            y
+        };
+        let (a, b) = self.variations((1.0, &l), (-1.0, &mu), &p, None)?;
+        let mut dp = dp_of(&a, &b);
+        let Some((z, gz)) = &self.area_mode else {
+            return Ok(dp);
+        };
+        // The area Hessian H_S (minus the Jacobian of the force of W = int 1 dS).
+        let ones = vec![1.0; n];
+        let tension = super::SurfaceTension::new(self.quad.clone(), &ones)?;
+        let hs_neg = super::force_jacobian(
+            &self.quad,
+            &[super::JacobianTerm::Local(&tension)],
+            &self.ctrl,
+        )?
+        .local;
+        let hs = hs_neg.with_values(hs_neg.values().iter().map(|v| -v).collect());
+        let y = self.mass.solve(&self.area_gradient);
+        let mu_z = d.s.solve(&self.apply_c(&y));
+        let (az, bz) = self.variations((-1.0, z), (-1.0, &mu_z), z, Some(&hs))?;
+        let dz = dp_of(&az, &bz);
+        let sigma = self.area_rate(&p) / gz;
+        let flat = |f: &[Point]| -> Vec<f64> { f.iter().flat_map(|q| [q.x, q.y, q.z]).collect() };
+        let hp = hs.mul_vec(&flat(&p));
+        let hz = hs.mul_vec(&flat(z));
+        let gdp = self.dot_columns(&self.area_gradient, &dp, w);
+        let gdz = self.dot_columns(&self.area_gradient, &dz, w);
+        let dsigma: Vec<f64> = (0..w)
+            .map(|j| (hp[j] + gdp[j] - sigma * (hz[j] + gdz[j])) / gz)
+            .collect();
+        dp.par_chunks_mut(w).enumerate().for_each(|(r, row)| {
+            let zr = z[r / 3][r % 3];
+            let dzr = &dz[r * w..(r + 1) * w];
+            for ((o, dzv), ds) in row.iter_mut().zip(dzr).zip(&dsigma) {
+                *o -= sigma * dzv + zr * ds;
+            }
+        });
+        Ok(dp)
     }
 
     /// Sliding velocity `w = v_SC - v_BL = (1/C_f) Pi q_SC`, from the cytoskeleton force

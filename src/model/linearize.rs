@@ -8,14 +8,17 @@
 //!
 //! `H` is the force Jacobian of every membrane term of both layers
 //! ([`crate::membrane::jacobian`], a global area penalty through its exact rank-one part).
-//! What `J` leaves out, deliberately: the change of the mobility and of the mass matrix
-//! with the geometry (`dG/dX q`, `dM^-1/dX F`), the background-flow gradient, the tension
-//! projection of incompressible bilayers, the sliding term (`1/C_f*`, not stiff for the
-//! paper's friction; stiff at `C_f* ~ 1`, docs/design.md "Sliding keeps the bilayer area")
-//! and the reference-map rows of the capsule-capsule state (`J` acts on
-//! the positions only). The stiffness of the membrane is in `H`; the rest varies on the
-//! flow time scale. The scheme is of order 2 for any `J`, so these omissions cost stability
-//! margin only, and the error control sees them.
+//! Added to it where the model has them: the tension projection of incompressible bilayers
+//! (`J = P B H`, [`project_incompressible`]); the sliding velocity of double layers, `w =
+//! (1/C_f) Pi M^-1 F_SC`, with its exact derivative ([`Model::add_sliding`]; stiff at small
+//! friction, `k_s/(C_f h^2)`); for a pure vesicle whose nodes do not follow the lipid, the
+//! mesh motion `V = v + Pi (r - v)` ([`Model::project_vesicle_mesh`]). What `J` leaves out,
+//! deliberately: the change of the mobility and of the mass matrix with the geometry in the
+//! Stokes part (`dG/dX q`, `dM^-1/dX F`, `dP/dX`), the background-flow gradient and the
+//! reference-map rows of the capsule-capsule state (`J` acts on the positions only). They
+//! vary on the flow time scale. The scheme is of order 2 for any `J`, so `J` decides
+//! stability and step acceptance only, not the order, and the error control sees the
+//! omissions.
 //!
 //! Cost at `n` control points: the Stokes assembly of the geometry, one LU solve with `3n`
 //! right-hand sides for `G`, `3n` mass solves, the point Hessians of `H`,
@@ -23,10 +26,12 @@
 
 use rayon::prelude::*;
 
-use super::{Model, ModelError, State};
+use super::{Model, ModelError, State, VesicleMesh};
 use crate::linalg::{CsrMatrix, DenseLu, DenseMatrix};
 use crate::membrane::incompressibility::Divergence;
-use crate::membrane::{force_jacobian, JacobianTerm, MassMatrix, PointDensity};
+use crate::membrane::{
+    force_jacobian, Hyperelastic, JacobianTerm, MassMatrix, MembraneEnergy, PointDensity, Sliding,
+};
 use crate::mesh::Point;
 
 /// `J` of one state (row-major, `3n x 3n` on the flat positions `3 i + a`).
@@ -101,6 +106,17 @@ impl ImplicitSolver {
 impl Model {
     /// The linearisation `J` at `state` (module documentation).
     pub fn linearize(&self, state: &State) -> Result<Linearization, ModelError> {
+        self.linearize_with(state, None)
+    }
+
+    /// [`Model::linearize`] given the lipid velocity of `state` if known (e.g. from its
+    /// evaluation); a vesicle whose nodes do not follow the lipid needs it, and it is
+    /// evaluated here otherwise.
+    pub fn linearize_with(
+        &self,
+        state: &State,
+        lipid_velocity: Option<&[Point]>,
+    ) -> Result<Linearization, ModelError> {
         let x = &state.positions;
         let n = self.quad.n_control();
         let w = 3 * n;
@@ -120,7 +136,7 @@ impl Model {
             terms.push(JacobianTerm::Global(a));
         }
         let h = force_jacobian(&self.quad, &terms, x)?;
-        let mass = MassMatrix::new(&self.quad, x)?;
+        let mass = std::sync::Arc::new(MassMatrix::new(&self.quad, x)?);
         let op = self.stokes.operator(x, self.params.viscosity_ratio)?;
         let g = op.mobility_matrix().to_row_major();
         // B = G (M^-1 (x) I_3): row r of B is M^-1 applied to row r of G read as n points
@@ -171,11 +187,163 @@ impl Model {
                 self.tension_params.null_mode_tol,
             );
         }
+        if let Some(kind) = self.params.tangential_mesh_motion() {
+            let v = match lipid_velocity {
+                Some(v) => v.to_vec(),
+                None => self.evaluate(state)?.bilayer_velocity,
+            };
+            self.project_vesicle_mesh(&mut jac, x, &mass, kind, &v)?;
+        }
+        if self.params.kind.is_double_layer() && self.params.sliding {
+            self.add_sliding(&mut jac, x, &mass)?;
+        }
         Ok(Linearization {
             width: w,
             state_len: if self.has_reference_map() { 2 * w } else { w },
             jacobian: jac,
         })
+    }
+}
+
+impl Model {
+    /// `r = c M^-1 F_term` and its derivative `dr/dX = M^-1 (c H_term - dM r)` (dense
+    /// row-major `3n x 3n`; `H_term = dF_term/dX`, `dM r` the variation of the mass matrix
+    /// applied to `r`, [`Sliding::mass_variation`]): from `M r = c F`.
+    fn density_derivative(
+        &self,
+        term: &Hyperelastic,
+        c: f64,
+        x: &[Point],
+        mass: &MassMatrix,
+        sliding: &Sliding,
+    ) -> Result<(Vec<Point>, Vec<f64>), ModelError> {
+        let n = x.len();
+        let w = 3 * n;
+        let mut f = vec![Point::zeros(); n];
+        term.forces(x, &mut f)?;
+        let r: Vec<Point> = mass.solve(&f).into_iter().map(|p| p * c).collect();
+        let h = force_jacobian(&self.quad, &[JacobianTerm::Local(term)], x)?;
+        let dm = sliding.mass_variation(&r)?;
+        // c H - dM r, then M^-1 column by column (M^-1 (x) I_3 on each column).
+        let mut trip: Vec<(usize, usize, f64)> = Vec::new();
+        for row in 0..w {
+            trip.extend(h.local.row(row).map(|(col, v)| (row, col, c * v)));
+            trip.extend(dm.row(row).map(|(col, v)| (row, col, -v)));
+        }
+        let at = CsrMatrix::from_triplets(w, w, &trip).transpose();
+        let cols: Vec<Vec<Point>> = (0..w)
+            .into_par_iter()
+            .map(|j| {
+                let mut col = vec![Point::zeros(); n];
+                for (i, v) in at.row(j) {
+                    col[i / 3][i % 3] = v;
+                }
+                mass.solve(&col)
+            })
+            .collect();
+        let mut dr = vec![0.0; w * w];
+        dr.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
+            for (j, o) in row.iter_mut().enumerate() {
+                *o = cols[j][i / 3][i % 3];
+            }
+        });
+        Ok((r, dr))
+    }
+
+    /// `J <- J + Pi (dr/dX - J) + d(Pi)/dX [r - v]` for a pure vesicle whose nodes do not
+    /// follow the lipid: the mesh velocity is `V = v + Pi (r - v)` with `r = k M^-1
+    /// F_mesh` (`r = 0` for [`VesicleMesh::Normal`]; [`Model::density_derivative`]), so
+    ///
+    /// ```text
+    /// dV/dX = J_v + Pi (dr/dX - J_v) + d(Pi)/dX [r - v]
+    /// ```
+    ///
+    /// with `J_v` the lipid velocity's (the `jac` given: its `dG/dX`, `dP/dX` terms are
+    /// left out as for every model) and `d(Pi)/dX [u]` the variation of the projector with
+    /// the geometry at fixed `u` ([`Sliding::projection_derivative`]). That last term is
+    /// not small: `Pi` removes the large tangential lipid velocity of tank-treading.
+    /// Checked against central differences of the mesh velocity (`tests/dynamics.rs`).
+    fn project_vesicle_mesh(
+        &self,
+        jac: &mut [f64],
+        x: &[Point],
+        mass: &std::sync::Arc<MassMatrix>,
+        kind: VesicleMesh,
+        lipid_velocity: &[Point],
+    ) -> Result<(), ModelError> {
+        let sliding = Sliding::new(self.quad.clone(), x, mass.clone())?;
+        // u = r - v and y = dr/dX - J_v (row-major 3n x 3n).
+        let mut u: Vec<Point> = lipid_velocity.iter().map(|v| -v).collect();
+        let mut y: Vec<f64> = jac.iter().map(|v| -v).collect();
+        if let (VesicleMesh::Regularised, Some(mesh)) = (kind, &self.mesh_elastic) {
+            let k = self.params.mesh_relaxation();
+            let (r, dr) = self.density_derivative(mesh, k, x, mass, &sliding)?;
+            y.par_iter_mut().zip(&dr).for_each(|(a, b)| *a += b);
+            u.iter_mut().zip(&r).for_each(|(a, b)| *a += b);
+        }
+        self.add_tangential(jac, &sliding, y, &u)
+    }
+
+    /// `J <- J + dw/dX` for the sliding velocity of a double layer, `w = (1/C_f) Pi q_SC =
+    /// Pi r`, `r = (1/C_f) M^-1 F_SC` (the cytoskeleton nodes move with `v_BL + w`,
+    /// [`crate::membrane::Sliding`]):
+    ///
+    /// ```text
+    /// dw/dX = Pi M^-1 ((1/C_f) H_SC - dM r) + d(Pi)/dX [r],
+    /// ```
+    ///
+    /// `H_SC = dF_SC/dX` ([`Model::density_derivative`]). The stiff part at small friction
+    /// is `(1/C_f) Pi M^-1 H_SC` (eigenvalues of order `k_s/(C_f h^2)`); the other two
+    /// terms are first order in the load and complete the exact derivative of `w`
+    /// (`tests/dynamics.rs`). Since `g . Pi = 0` the area rate of the stages is unchanged.
+    pub(crate) fn add_sliding(
+        &self,
+        jac: &mut [f64],
+        x: &[Point],
+        mass: &std::sync::Arc<MassMatrix>,
+    ) -> Result<(), ModelError> {
+        let Some(sc) = &self.cytoskeleton_elastic else {
+            return Ok(());
+        };
+        let inv = 1.0 / self.params.friction;
+        if inv == 0.0 {
+            return Ok(());
+        }
+        let sliding = Sliding::new(self.quad.clone(), x, mass.clone())?;
+        let (r, dr) = self.density_derivative(sc, inv, x, mass, &sliding)?;
+        self.add_tangential(jac, &sliding, dr, &r)
+    }
+
+    /// `J <- J + Pi Y + d(Pi)/dX [u]` (`Y` row-major `3n x 3n`).
+    fn add_tangential(
+        &self,
+        jac: &mut [f64],
+        sliding: &Sliding,
+        mut y: Vec<f64>,
+        u: &[Point],
+    ) -> Result<(), ModelError> {
+        let w = 3 * u.len();
+        sliding.tangential_part_columns(&mut y, w);
+        let dpi = sliding.projection_derivative(u)?;
+        jac.par_iter_mut()
+            .zip(&y)
+            .zip(&dpi)
+            .for_each(|((a, b), c)| *a += b + c);
+        Ok(())
+    }
+
+    /// The derivative of the sliding velocity `w = v_SC - v_BL` alone (dense row-major
+    /// `3n x 3n`; zero without sliding): the part [`Model::linearize`] adds for a double
+    /// layer with sliding. For tests.
+    pub fn sliding_jacobian(&self, state: &State) -> Result<Vec<f64>, ModelError> {
+        let x = &state.positions;
+        let w = 3 * x.len();
+        let mut jac = vec![0.0; w * w];
+        if self.params.kind.is_double_layer() && self.params.sliding {
+            let mass = std::sync::Arc::new(MassMatrix::new(&self.quad, x)?);
+            self.add_sliding(&mut jac, x, &mass)?;
+        }
+        Ok(jac)
     }
 }
 

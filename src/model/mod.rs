@@ -156,11 +156,27 @@ pub struct LayerParams {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VesicleMesh {
-    /// Normal part of the lipid velocity only (default).
+    /// The normal part of the lipid velocity plus a mesh-regularising tangential velocity
+    /// (default): `v_mesh = (I - Pi) v + k Pi M^-1 F_mesh`, `F_mesh` the force of the
+    /// fictitious elastic mesh [`MESH_LAW`] referred to the initial shape, `k` =
+    /// [`ModelParams::mesh_relaxation`].
+    Regularised,
+    /// Normal part of the lipid velocity only: the mesh distorts as the shape changes.
     Normal,
     /// The full lipid velocity (material mesh; shears under tank-treading).
     Material,
 }
+
+/// The fictitious elastic mesh of [`VesicleMesh::Regularised`]: Skalak, `G_s = 1`, `C = 1`
+/// (area modulus `3 G_s`), referred to the initial shape. Only its discretely tangential
+/// part moves the nodes, so neither its moduli nor its energy enter the physics.
+pub const MESH_LAW: HyperelasticLaw = HyperelasticLaw::Skalak {
+    shear_modulus: 1.0,
+    area_ratio: 1.0,
+};
+
+/// Default [`ModelParams::mesh_relaxation`] (`t*^-1`).
+pub const DEFAULT_MESH_RELAXATION: f64 = 1.0;
 
 /// A complete model: kind, layers, coupling, viscosity ratio.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -186,8 +202,16 @@ pub struct ModelParams {
     /// `D v = -k (S - S0) A_j/S`, [`TensionSolver::global_area_target`]); 0 = exact
     /// `D v = 0`. A documented correction; the drift is reported either way.
     pub area_relaxation: f64,
-    /// Node motion of a pure vesicle.
+    /// Node motion of a pure vesicle ([`ModelParams::paper`]: `Regularised` for the
+    /// vesicle; the other kinds do not use it and keep `Normal`, their value before the
+    /// regularised mesh existed, so that their serialised parameters are unchanged).
     pub vesicle_mesh: VesicleMesh,
+    /// `k` of [`VesicleMesh::Regularised`]: the mesh moves tangentially with `k Pi M^-1
+    /// F_mesh` (a mobility, `t*^-1` per unit of the mesh modulus); `None` where the mesh
+    /// is not regularised (not serialised then), [`DEFAULT_MESH_RELAXATION`] if `None`
+    /// for a regularised mesh ([`ModelParams::mesh_relaxation`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mesh_relaxation: Option<f64>,
 }
 
 impl ModelParams {
@@ -248,8 +272,25 @@ impl ModelParams {
             reference: ReferenceKind::Initial,
             reference_symmetry: Symmetry::Axisymmetric,
             area_relaxation: 0.0,
-            vesicle_mesh: VesicleMesh::Normal,
+            vesicle_mesh: if kind == ModelKind::Vesicle {
+                VesicleMesh::Regularised
+            } else {
+                VesicleMesh::Normal
+            },
+            mesh_relaxation: (kind == ModelKind::Vesicle).then_some(DEFAULT_MESH_RELAXATION),
         }
+    }
+
+    /// `k` of a regularised vesicle mesh ([`ModelParams::mesh_relaxation`] field).
+    pub fn mesh_relaxation(&self) -> f64 {
+        self.mesh_relaxation.unwrap_or(DEFAULT_MESH_RELAXATION)
+    }
+
+    /// The node motion of a pure vesicle whose mesh does not follow the lipid
+    /// (`Regularised` or `Normal`); `None` for a material vesicle mesh and the other kinds.
+    pub fn tangential_mesh_motion(&self) -> Option<VesicleMesh> {
+        (self.kind == ModelKind::Vesicle && self.vesicle_mesh != VesicleMesh::Material)
+            .then_some(self.vesicle_mesh)
     }
 
     /// The relaxation parameters of a quasi-sphere reference
@@ -283,6 +324,9 @@ impl ModelParams {
         };
         pos("viscosity_ratio", self.viscosity_ratio, false)?;
         pos("area_relaxation", self.area_relaxation, true)?;
+        if let Some(k) = self.mesh_relaxation {
+            pos("mesh_relaxation", k, false)?;
+        }
         if self.friction.is_nan() || self.friction <= 0.0 {
             return Err(ModelError::InvalidParameter {
                 name: "friction",
@@ -475,6 +519,9 @@ pub struct Model {
     helfrich: Option<Helfrich>,
     area: Option<AreaConstraint>,
     tension_params: TensionParams,
+    /// The fictitious elastic mesh of a regularised vesicle mesh ([`MESH_LAW`], referred
+    /// to the initial shape).
+    mesh_elastic: Option<Hyperelastic>,
     /// Control-mesh edges `(a, b)`, `a < b`.
     edges: Vec<(usize, usize)>,
 }
@@ -597,6 +644,11 @@ impl Model {
                 ));
             }
         }
+        let mesh_elastic = if params.tangential_mesh_motion() == Some(VesicleMesh::Regularised) {
+            Some(Hyperelastic::new(quad.clone(), MESH_LAW, initial)?)
+        } else {
+            None
+        };
         let stokes = StokesSolver::new(surface, numerics.stokes)?;
         let mut edges: Vec<(usize, usize)> = surface
             .mesh()
@@ -621,6 +673,7 @@ impl Model {
             helfrich,
             area,
             tension_params: numerics.tension,
+            mesh_elastic,
         })
     }
 
@@ -784,10 +837,8 @@ impl Model {
             (v_free, None, None)
         };
         let needs_sliding = self.params.kind.is_double_layer() && self.params.sliding;
-        let sliding_op = if needs_sliding
-            || (self.params.kind == ModelKind::Vesicle
-                && self.params.vesicle_mesh == VesicleMesh::Normal)
-        {
+        let vesicle_mesh = self.params.tangential_mesh_motion();
+        let sliding_op = if needs_sliding || vesicle_mesh.is_some() {
             Some(Sliding::new(self.quad.clone(), x, mass.clone())?)
         } else {
             None
@@ -803,14 +854,22 @@ impl Model {
             .zip(&v_bl)
             .map(|(a, b)| (a - b).norm())
             .fold(0.0, f64::max);
-        let mesh_velocity: Vec<Point> = if self.params.kind == ModelKind::Vesicle
-            && self.params.vesicle_mesh == VesicleMesh::Normal
-        {
-            let s = sliding_op.as_ref().expect("built above");
-            let vt = s.tangential_part(&v_bl)?;
-            v_bl.iter().zip(&vt).map(|(v, t)| v - t).collect()
-        } else {
-            v_sc.clone()
+        let mesh_velocity: Vec<Point> = match vesicle_mesh {
+            // (I - Pi) v + Pi r = v + Pi (r - v), r = k M^-1 F_mesh (r = 0: normal only).
+            Some(_) => {
+                let s = sliding_op.as_ref().expect("built above");
+                let mut d: Vec<Point> = v_bl.iter().map(|v| -v).collect();
+                if let Some(h) = &self.mesh_elastic {
+                    h.forces(x, &mut tmp)?;
+                    let k = self.params.mesh_relaxation();
+                    for (di, r) in d.iter_mut().zip(mass.solve(&tmp)) {
+                        *di += r * k;
+                    }
+                }
+                let t = s.tangential_part(&d)?;
+                v_bl.iter().zip(&t).map(|(v, t)| v + t).collect()
+            }
+            None => v_sc.clone(),
         };
         let mut rate: Vec<f64> = mesh_velocity.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
         if let Some(r) = &state.bilayer_reference {

@@ -204,9 +204,14 @@ pub struct ModelSection {
     /// Relaxation rate of the global area drift of an incompressible bilayer (default 0).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub area_relaxation: Option<f64>,
-    /// "normal" | "material": node motion of a pure vesicle (default "normal").
+    /// "regularised" | "normal" | "material": node motion of a pure vesicle (default
+    /// "regularised").
     #[serde(skip_serializing_if = "Option::is_none")]
     pub vesicle_mesh: Option<VesicleMesh>,
+    /// Mobility `k` of the regularised vesicle mesh's tangential motion (t*^-1; default
+    /// [`crate::model::DEFAULT_MESH_RELAXATION`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mesh_relaxation: Option<f64>,
     /// Single-layer overrides (see [`LayerSection`]; no `serde(flatten)`, which does not
     /// combine with `deny_unknown_fields`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -629,6 +634,20 @@ impl Scene {
                 });
             }
             model.vesicle_mesh = v;
+            if v != VesicleMesh::Regularised {
+                model.mesh_relaxation = None;
+            }
+        }
+        if let Some(k) = m.mesh_relaxation {
+            if model.tangential_mesh_motion() != Some(VesicleMesh::Regularised) {
+                return Err(SceneError::Inconsistent {
+                    key: "model.mesh_relaxation".into(),
+                    message:
+                        "applies to kind = \"vesicle\" with vesicle_mesh = \"regularised\" only"
+                            .into(),
+                });
+            }
+            model.mesh_relaxation = Some(finite("model.mesh_relaxation", k, 0.0, 1e6, true)?);
         }
         if let Some(k) = m.area_relaxation {
             model.area_relaxation = finite("model.area_relaxation", k, 0.0, 1e6, false)?;

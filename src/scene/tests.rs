@@ -141,7 +141,11 @@ fn every_enum_key_rejects_an_unknown_value_naming_the_key() {
             "`initial`, `sphere`, `quasi-sphere`, `quasi-sphere-c0`",
         ),
         (BASE, "model.reference_symmetry", "`axisymmetric` or `free`"),
-        (&vesicle, "model.vesicle_mesh", "`normal` or `material`"),
+        (
+            &vesicle,
+            "model.vesicle_mesh",
+            "`regularised`, `normal`, `material`",
+        ),
         (BASE, "model.law", "`skalak` or `neo-hookean`"),
         (&double, "model.bilayer.law", "`skalak` or `neo-hookean`"),
         (

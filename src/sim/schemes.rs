@@ -210,11 +210,13 @@ impl Ros2 {
             step,
         } = ctx;
         if self.lin.is_none() || self.age >= self.every {
-            let lin = model.linearize(state).map_err(|source| SimError::Model {
-                time: t,
-                step,
-                source,
-            })?;
+            let lin = model
+                .linearize_with(state, Some(&ev.bilayer_velocity))
+                .map_err(|source| SimError::Model {
+                    time: t,
+                    step,
+                    source,
+                })?;
             stats.jacobians += 1;
             self.lin = Some(lin);
             self.age = 0;
