@@ -364,24 +364,11 @@ impl Sliding {
                     let w = wj / sp.jacobian();
                     let nrm = sp.normal();
                     let b = &q.basis;
-                    let lq: Point = b
-                        .indices
-                        .iter()
-                        .zip(&b.value)
-                        .map(|(&i, &v)| l[i] * v)
-                        .sum();
-                    let mq: f64 = b
-                        .indices
-                        .iter()
-                        .zip(&b.value)
-                        .map(|(&i, &v)| mu[i] * v)
-                        .sum();
-                    let pq: Point = b
-                        .indices
-                        .iter()
-                        .zip(&b.value)
-                        .map(|(&i, &v)| p[i] * v)
-                        .sum();
+                    // Values at the quadrature point: sum_i N_i f_i.
+                    let shape = || b.indices.iter().zip(&b.value);
+                    let at = |f: &[Point]| -> Point { shape().map(|(&i, &v)| f[i] * v).sum() };
+                    let (lq, pq) = (at(l), at(p));
+                    let mq: f64 = shape().map(|(&i, &v)| mu[i] * v).sum();
                     for (sj, &j) in b.indices.iter().enumerate() {
                         let (d1, d2) = (b.d1[0][sj], b.d1[1][sj]);
                         // dA = T_j dX_j, T_j x = d1 (x x a_2) + d2 (a_1 x x); n . dA =
@@ -432,8 +419,9 @@ impl Sliding {
         ))
     }
 
-    /// `(M^-1 (x) I_3) A` for a sparse `3n x 3n` matrix `a`, dense row-major.
-    fn mass_solve_columns(&self, a: &CsrMatrix) -> Vec<f64> {
+    /// `(M^-1 (x) I_3) A` for a sparse `3n x 3n` matrix `a`, dense row-major (one mass
+    /// solve per column).
+    pub fn mass_solve_columns(&self, a: &CsrMatrix) -> Vec<f64> {
         let n = self.quad.n_control();
         let w = 3 * n;
         let at = a.transpose();
@@ -479,10 +467,16 @@ impl Sliding {
     /// d(P_C u) = P_C M^-1 (dM l - dC^T mu) - L S^-1 dC p,
     /// ```
     ///
-    /// and for the area step `Pi u = p - z sigma`, `sigma = g.p/g.z`, `z = P_C M^-1 g`:
-    /// `d(Pi u) = dp - sigma dz - z dsigma` with `dz = P_C M^-1 (H_S - dM z - dC^T mu_z)
-    /// - L S^-1 dC z` (`mu_z = S^-1 C M^-1 g`, `H_S = d^2 S_h/dX^2 = dg/dX`) and `dsigma =
-    /// (p^T H_S + g^T dp - sigma (z^T H_S + g^T dz))/g.z`. Checked against central
+    /// (from `dl = M^-1 (dC^T mu - dM l) + L dmu` and `C p = 0` at every `X`), and for the
+    /// area step `Pi u = p - z sigma`, `sigma = g.p/g.z`, `z = P_C M^-1 g`:
+    ///
+    /// ```text
+    /// d(Pi u) = dp - sigma dz - z dsigma,
+    /// dz      = P_C M^-1 (H_S - dM z - dC^T mu_z) - L S^-1 dC z,
+    /// dsigma  = (p^T H_S + g^T dp - sigma (z^T H_S + g^T dz)) / g.z,
+    /// ```
+    ///
+    /// `mu_z = S^-1 C M^-1 g`, `H_S = d^2 S_h/dX^2 = dg/dX`. Checked against central
     /// differences (`tests/membrane.rs`).
     pub fn projection_derivative(&self, u: &[Point]) -> Result<Vec<f64>, MembraneError> {
         self.quad.check_field("field", u)?;

@@ -224,29 +224,13 @@ impl Model {
         let r: Vec<Point> = mass.solve(&f).into_iter().map(|p| p * c).collect();
         let h = force_jacobian(&self.quad, &[JacobianTerm::Local(term)], x)?;
         let dm = sliding.mass_variation(&r)?;
-        // c H - dM r, then M^-1 column by column (M^-1 (x) I_3 on each column).
+        // c H - dM r, then (M^-1 (x) I_3) on each column.
         let mut trip: Vec<(usize, usize, f64)> = Vec::new();
         for row in 0..w {
             trip.extend(h.local.row(row).map(|(col, v)| (row, col, c * v)));
             trip.extend(dm.row(row).map(|(col, v)| (row, col, -v)));
         }
-        let at = CsrMatrix::from_triplets(w, w, &trip).transpose();
-        let cols: Vec<Vec<Point>> = (0..w)
-            .into_par_iter()
-            .map(|j| {
-                let mut col = vec![Point::zeros(); n];
-                for (i, v) in at.row(j) {
-                    col[i / 3][i % 3] = v;
-                }
-                mass.solve(&col)
-            })
-            .collect();
-        let mut dr = vec![0.0; w * w];
-        dr.par_chunks_mut(w).enumerate().for_each(|(i, row)| {
-            for (j, o) in row.iter_mut().enumerate() {
-                *o = cols[j][i / 3][i % 3];
-            }
-        });
+        let dr = sliding.mass_solve_columns(&CsrMatrix::from_triplets(w, w, &trip));
         Ok((r, dr))
     }
 

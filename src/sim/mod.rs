@@ -191,7 +191,9 @@ pub enum SimError {
         value: f64,
         limit: f64,
     },
-    #[error("step size {step_size:e} below min_step {min_step:e} at t* = {time:.6} (step {step}, error ratio {error:e}): the problem is too stiff for the explicit scheme at this tolerance")]
+    /// `error` is the last error ratio, NaN when the last trial geometry was degenerate
+    /// (a surface with a vanishing Jacobian: the mesh, not the error estimate, failed).
+    #[error("step size {step_size:e} below min_step {min_step:e} at t* = {time:.6} (step {step}, error ratio {error:e}; NaN: the trial surfaces were degenerate): too stiff for this scheme at this tolerance, or the mesh is degenerating")]
     StepTooSmall {
         time: f64,
         step: usize,
