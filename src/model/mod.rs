@@ -175,13 +175,13 @@ pub const MESH_LAW: HyperelasticLaw = HyperelasticLaw::Skalak {
     area_ratio: 1.0,
 };
 
-/// Default [`ModelParams::mesh_relaxation`] (`t*^-1`): fast against the shear that distorts
-/// the mesh (rate `Ca ~ 0.1`; the relaxation rates of the mesh are `k G_s/h^2 ~ 1-10` at
-/// levels 2-3) and slow enough not to add a fast tangential motion of its own. Measured at
-/// the transition point (level 2, docs/design.md "The vesicle at the transition point"):
-/// `k = 1` made the mesh move 4-18 times faster than the lipid by t* = 34 (steps 0.01),
-/// `k = 0.1` kept it below the lipid's speed (steps 0.1-0.3).
-pub const DEFAULT_MESH_RELAXATION: f64 = 0.1;
+/// Default [`ModelParams::mesh_relaxation`] (`t*^-1`). Measured at the transition point
+/// (level 2, docs/design.md "The vesicle at the transition point"): `k = 1` keeps the
+/// control mesh sound to t* = 34 (smallest angle 17 degrees) but its tangential motion
+/// then outruns the lipid 4-18 times (steps 0.01); `k = 0.1` runs with steps of 0.1-0.3
+/// but lets the control mesh degenerate (smallest angle 1.6 degrees at t* = 31). The
+/// default keeps the mesh; which regulariser does both is open.
+pub const DEFAULT_MESH_RELAXATION: f64 = 1.0;
 
 /// A complete model: kind, layers, coupling, viscosity ratio.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
