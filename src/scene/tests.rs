@@ -145,7 +145,11 @@ fn every_enum_key_rejects_an_unknown_value_naming_the_key() {
             "model.reference_symmetry",
             "`axisymmetric`, `free`, `prolate-x`, `prolate-y`, `prolate-z`",
         ),
-        (&vesicle, "model.vesicle_mesh", "`normal` or `material`"),
+        (
+            &vesicle,
+            "model.vesicle_mesh",
+            "`regularised`, `normal`, `material`",
+        ),
         (BASE, "model.law", "`skalak` or `neo-hookean`"),
         (&double, "model.bilayer.law", "`skalak` or `neo-hookean`"),
         (
