@@ -768,6 +768,125 @@ fn tension_solve_projects_onto_divergence_free_velocities() {
     }
 }
 
+/// The dense Schur complement `S = D Mob(M^-1 D^T)` of `solver` and `mob` (row-major,
+/// column `j` = `S e_j`), shifted by `shift 1 1^T`, factorised as a preconditioner.
+fn schur_preconditioner(
+    solver: &TensionSolver,
+    mob: &dyn Mobility,
+    shift: impl Fn(&[f64]) -> f64,
+) -> SchurPreconditioner {
+    let n = solver.divergence().nodal_areas().len();
+    let mut s = vec![0.0; n * n];
+    for j in 0..n {
+        let mut e = vec![0.0; n];
+        e[j] = 1.0;
+        // tension_force_density is -M^-1 D^T gamma.
+        let q: Vec<Point> = solver
+            .tension_force_density(&e)
+            .iter()
+            .map(|p| -p)
+            .collect();
+        let col = solver.divergence().apply(&mob.velocity(&q).unwrap());
+        for i in 0..n {
+            s[i * n + j] = col[i];
+        }
+    }
+    let c = shift(&s);
+    s.iter_mut().for_each(|v| *v += c);
+    SchurPreconditioner::new(rbcflow::linalg::DenseLu::from_row_major(n, &s))
+}
+
+/// The preconditioned tension solve gives the unpreconditioned solution in far fewer
+/// iterations. Perturbed discocyte (level 2), volume-conserving drag mobility: with the
+/// exact `S` as preconditioner GMRES converges in 1-2 iterations; with the `S` of a nearby
+/// geometry (a smooth displacement of 0.02, larger than one implicit step moves the
+/// membrane) in a few (measured 1 and 6, bounds 2 and 12), against 80 unpreconditioned; the
+/// tension agrees to 1e-8 relative (measured 1.5e-9, the plain solve's own error)
+/// and both velocities meet the divergence tolerance. On the sphere with an exactly null
+/// constant mode (area-conserving mobility), `S + (|S|_F/n) 1 1^T` preconditions the
+/// deflated solve, which stays zero-mean.
+#[test]
+fn preconditioned_tension_solve_matches_the_plain_one() {
+    let params = TensionParams::default();
+    let tol = params.gmres.rel_tol;
+    let (_, quad, cur) = perturbed_biconcave(2, 17);
+    let near: Vec<Point> = cur
+        .iter()
+        .map(|p| p + 0.02 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
+        .collect();
+    let setup = |x: &[Point]| {
+        let mass = Arc::new(MassMatrix::new(&quad, x).unwrap());
+        let solver = TensionSolver::new(&quad, x, mass.clone(), params).unwrap();
+        let mut hv = vec![Point::zeros(); x.len()];
+        area::volume(&quad, x, Some(&mut hv)).unwrap();
+        let mob = ProjectedDrag::new(2.0, &mass, hv).unwrap();
+        (solver, mob)
+    };
+    let (solver, mob) = setup(&cur);
+    let v_free: Vec<Point> = cur
+        .iter()
+        .map(|x| Point::new(x.x * x.y, x.z * x.z, (2.0 * x.x).sin()))
+        .collect();
+    let plain = solver.solve(&mob, &v_free, None).unwrap();
+    let exact = schur_preconditioner(&solver, &mob, |_| 0.0);
+    let (near_solver, near_mob) = setup(&near);
+    let nearby = schur_preconditioner(&near_solver, &near_mob, |_| 0.0);
+    let gn = norm(&plain.tension);
+    for (name, p, max_it) in [("exact", &exact, 2), ("nearby", &nearby, 12)] {
+        let sol = solver
+            .solve_preconditioned(&mob, &v_free, None, Some(p))
+            .unwrap();
+        let dg: Vec<f64> = sol
+            .tension
+            .iter()
+            .zip(&plain.tension)
+            .map(|(a, b)| a - b)
+            .collect();
+        println!(
+            "{name}: {} iterations (plain {}), |dgamma|/|gamma| = {:.1e}, residual {:.1e}",
+            sol.report.iterations,
+            plain.report.iterations,
+            norm(&dg) / gn,
+            sol.report.divergence_residual
+        );
+        assert!(sol.report.iterations <= max_it, "{:?}", sol.report);
+        assert!(plain.report.iterations > 5 * max_it);
+        assert!(sol.report.divergence_residual < 1.5 * tol);
+        assert!(norm(&dg) < 1e-8 * gn);
+    }
+    // Deflated constant mode.
+    let (sphere, quad) = build(ShapeKind::Sphere, 2);
+    let x = &sphere.control;
+    let n = x.len();
+    let mass = Arc::new(MassMatrix::new(&quad, x).unwrap());
+    let solver = TensionSolver::new(&quad, x, mass.clone(), params).unwrap();
+    let mut ha = vec![Point::zeros(); n];
+    area::area(&quad, x, Some(&mut ha)).unwrap();
+    let mob = ProjectedDrag::new(1.0, &mass, ha).unwrap();
+    let v_free = mob.velocity(&Xorshift::new(4).points(n)).unwrap();
+    let plain = solver.solve(&mob, &v_free, None).unwrap();
+    let p = schur_preconditioner(&solver, &mob, |s| {
+        s.iter().map(|v| v * v).sum::<f64>().sqrt() / n as f64
+    });
+    let sol = solver
+        .solve_preconditioned(&mob, &v_free, None, Some(&p))
+        .unwrap();
+    println!(
+        "deflated: {} iterations (plain {}), {:?}",
+        sol.report.iterations, plain.report.iterations, sol.report
+    );
+    assert!(sol.report.deflated && sol.report.iterations <= 2);
+    assert!(sol.report.divergence_residual < 1.5 * tol);
+    assert!(sol.tension.iter().sum::<f64>().abs() < 1e-12 * norm(&sol.tension) * (n as f64).sqrt());
+    let dg: Vec<f64> = sol
+        .tension
+        .iter()
+        .zip(&plain.tension)
+        .map(|(a, b)| a - b)
+        .collect();
+    assert!(norm(&dg) < 1e-8 * norm(&plain.tension));
+}
+
 fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }

@@ -312,7 +312,10 @@ fn mobility_matrix_reproduces_the_velocity_solve() {
         let op = solver.operator(&s.control, lambda).unwrap();
         let u = op.velocity(&q, &BackgroundFlow::None).unwrap().control;
         let g = op.mobility_matrix();
-        let gu = g.mul_vec(&flat);
+        let gu: Vec<f64> = g
+            .chunks_exact(flat.len())
+            .map(|row| row.iter().zip(&flat).map(|(a, b)| a * b).sum())
+            .collect();
         let err = u
             .iter()
             .enumerate()

@@ -5,20 +5,28 @@
 //!
 //! The linearly implicit scheme (ROS2) costs two evaluations per accepted step, one
 //! factorisation of `W = I - gamma h J` per attempt, and one linearisation `J` every
-//! `jacobian_every` steps.
+//! `jacobian_every` steps; as in the scheme, the linearisation reuses the Stokes operator
+//! of the evaluation at its state, and the evaluations precondition their tension solve
+//! with the Schur complement of the last `J` ([`EvaluationHints`]). Here `J` is taken at
+//! the initial state `y0` and the evaluation at `y1 = y0 + 0.2 F(y0)`, two default maximal
+//! steps (0.1 t*) away, where a `J` of age two is used on average.
 //!
-//! Record fields: `level`, `model`, `control_points`, `evaluation_s` (median of `repeats`),
-//! `stokes_assembly_s` (one `StokesSolver::operator`), `step_s_estimate` (3 evaluations),
-//! `linearize_s` ([`Model::linearize`]), `factor_s` (LU of `W`),
+//! Record fields: `level`, `model`, `control_points`, `evaluation_s` (at `y1`, preconditioned
+//! by `J(y0)`; median of `repeats`), `evaluation_plain_s` (at `y0`, no hints: the explicit
+//! scheme's evaluation), `stokes_assembly_s` (one `StokesSolver::operator`),
+//! `step_s_estimate` (3 plain evaluations), `linearize_s` ([`Model::linearize_with`] the
+//! operator kept by the evaluation at `y0`), `factor_s` (LU of `W`),
 //! `implicit_step_s_estimate` (2 evaluations + 1 factorisation + `linearize_s / 4`),
-//! `tension_iterations` and `tension_mobility_calls` (incompressible bilayers),
+//! `tension_iterations` and `tension_mobility_calls` (incompressible bilayers, at `y1`,
+//! preconditioned), `tension_iterations_plain` (at `y0`, unpreconditioned),
 //! `markers_step_s` (advancing the three bilayer markers of a scene run by one step of
-//! 0.1 t* on this state, [`crate::observe::tracer::LayerMarkers`], median of 20), `repeats`.
+//! 0.1 t* on this state, [`crate::observe::tracer::LayerMarkers`], median of 20),
+//! `peak_mem_mb` (peak resident memory of the process so far), `repeats`.
 
 use serde_json::{json, Value};
 
-use super::{check_level, median_time, BenchError};
-use crate::model::{Model, ModelKind, ModelParams};
+use super::{check_level, median_time, peak_mem_mb, BenchError};
+use crate::model::{EvaluationHints, Model, ModelKind, ModelParams};
 use crate::observe::tracer::LayerMarkers;
 use crate::shapes::{Axis, ShapeKind, ShapeSpec};
 use crate::stokes::{BackgroundFlow, StokesParams, StokesSolver};
@@ -58,11 +66,30 @@ pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
                 StokesParams::default(),
             )?;
             let state = model.initial_state(&shape.control);
-            let (secs, ev) = median_time(repeats, || model.evaluate(&state));
+            let (plain_s, ev) = median_time(repeats, || model.evaluate(&state));
             let ev = ev?;
-            let (lin_s, lin) = median_time(repeats, || model.linearize(&state));
+            let keep = EvaluationHints {
+                keep_operator: true,
+                ..EvaluationHints::default()
+            };
+            let op = model.evaluate_with(&state, keep)?.take_operator();
+            let (lin_s, lin) = median_time(repeats, || model.linearize_with(&state, op.as_deref()));
+            drop(op);
             let lin = lin?;
             let (factor_s, _) = median_time(repeats, || lin.factor(0.1));
+            let y1: Vec<f64> = state
+                .flatten()
+                .iter()
+                .zip(&ev.rate)
+                .map(|(y, f)| y + 0.2 * f)
+                .collect();
+            let near = model.unflatten(&y1)?;
+            let hints = EvaluationHints {
+                linearization: Some(&lin),
+                keep_operator: false,
+            };
+            let (secs, ev1) = median_time(repeats, || model.evaluate_with(&near, hints));
+            let ev1 = ev1?;
             let markers_s = {
                 let m = LayerMarkers::at_vertices(shape.surface.mesh(), &[0, 1, 2]);
                 median_time(20, || {
@@ -78,14 +105,17 @@ pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
                 "model": kind,
                 "control_points": shape.surface.n_control_points(),
                 "evaluation_s": secs,
+                "evaluation_plain_s": plain_s,
                 "stokes_assembly_s": assembly,
-                "step_s_estimate": 3.0 * secs,
+                "step_s_estimate": 3.0 * plain_s,
                 "linearize_s": lin_s,
                 "factor_s": factor_s,
                 "implicit_step_s_estimate": 2.0 * secs + factor_s + lin_s / 4.0,
-                "tension_iterations": ev.tension_report.map(|r| r.iterations),
-                "tension_mobility_calls": ev.tension_report.map(|r| r.mobility_calls),
+                "tension_iterations": ev1.tension_report.map(|r| r.iterations),
+                "tension_mobility_calls": ev1.tension_report.map(|r| r.mobility_calls),
+                "tension_iterations_plain": ev.tension_report.map(|r| r.iterations),
                 "markers_step_s": markers_s,
+                "peak_mem_mb": peak_mem_mb(),
                 "repeats": repeats,
             }));
         }

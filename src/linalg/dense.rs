@@ -2,7 +2,7 @@
 //! (its API moves between versions): everything else sees `DenseMatrix` and `DenseLu`.
 
 use faer::linalg::solvers::Solve;
-use faer::Mat;
+use faer::{Mat, MatMut, MatRef};
 
 /// A dense real matrix, row-major access through `get`/`set`, stored by faer.
 #[derive(Clone, Debug)]
@@ -40,7 +40,9 @@ impl DenseMatrix {
             "row-major data of {} for {nrows} x {ncols}",
             data.len()
         );
-        Self::from_fn(nrows, ncols, |i, j| data[i * ncols + j])
+        Self {
+            m: MatRef::from_row_major_slice(data, nrows, ncols).to_owned(),
+        }
     }
 
     /// Number of rows.
@@ -72,8 +74,7 @@ impl DenseMatrix {
             x.len(),
             self.ncols()
         );
-        let xv = Mat::from_fn(x.len(), 1, |i, _| x[i]);
-        let y = &self.m * &xv;
+        let y = &self.m * MatRef::from_column_major_slice(x, x.len(), 1);
         (0..self.nrows()).map(|i| y[(i, 0)]).collect()
     }
 
@@ -96,12 +97,8 @@ impl DenseMatrix {
     /// The entries in row-major order.
     pub fn to_row_major(&self) -> Vec<f64> {
         let (r, c) = (self.nrows(), self.ncols());
-        let mut out = Vec::with_capacity(r * c);
-        for i in 0..r {
-            for j in 0..c {
-                out.push(self.m[(i, j)]);
-            }
-        }
+        let mut out = vec![0.0; r * c];
+        MatMut::from_row_major_slice_mut(&mut out, r, c).copy_from(&self.m);
         out
     }
 
@@ -121,7 +118,78 @@ impl DenseMatrix {
     }
 }
 
+/// `C <- C + alpha A B` for row-major `A` (`m x k`), `B` (`k x n`) and `C` (`m x n`), read
+/// and written in place (blocked, parallel in faer).
+pub fn gemm_row_major(
+    c: &mut [f64],
+    alpha: f64,
+    a: &[f64],
+    b: &[f64],
+    (m, k, n): (usize, usize, usize),
+) {
+    assert!(
+        a.len() == m * k && b.len() == k * n && c.len() == m * n,
+        "gemm of {} x {} and {} x {} into {}",
+        m,
+        k,
+        k,
+        n,
+        c.len()
+    );
+    faer::linalg::matmul::matmul(
+        MatMut::from_row_major_slice_mut(c, m, n),
+        faer::Accum::Add,
+        MatRef::from_row_major_slice(a, m, k),
+        MatRef::from_row_major_slice(b, k, n),
+        alpha,
+        faer::get_global_parallelism(),
+    );
+}
+
 impl DenseLu {
+    /// LU factorisation of the `n x n` matrix given by its row-major entries, read in
+    /// place (one copy, into the factors).
+    pub fn from_row_major(n: usize, data: &[f64]) -> Self {
+        assert_eq!(
+            data.len(),
+            n * n,
+            "row-major data of {} for {n} x {n}",
+            data.len()
+        );
+        DenseLu {
+            lu: MatRef::from_row_major_slice(data, n, n).partial_piv_lu(),
+            n,
+        }
+    }
+
+    /// Solves `A x = b` in place (`b` becomes `x`), without allocating a matrix.
+    pub fn solve_in_place(&self, b: &mut [f64]) {
+        assert_eq!(
+            b.len(),
+            self.n,
+            "right-hand side of {} for order {}",
+            b.len(),
+            self.n
+        );
+        self.lu
+            .solve_in_place(MatMut::from_column_major_slice_mut(b, self.n, 1));
+    }
+
+    /// Solves `A X = B` for the `ncols` columns of the row-major `n x ncols` matrix `B`,
+    /// returning `X` row-major (blocked, parallel in faer).
+    pub fn solve_row_major(&self, b: &[f64], ncols: usize) -> Vec<f64> {
+        assert_eq!(
+            b.len(),
+            self.n * ncols,
+            "right-hand side of {} entries for order {} and {ncols} columns",
+            b.len(),
+            self.n
+        );
+        let mut x = MatRef::from_row_major_slice(b, self.n, ncols).to_owned();
+        self.lu.solve_in_place(&mut x);
+        DenseMatrix { m: x }.to_row_major()
+    }
+
     /// Solves `A x = b`.
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
         assert_eq!(
@@ -131,9 +199,9 @@ impl DenseLu {
             b.len(),
             self.n
         );
-        let bv = Mat::from_fn(self.n, 1, |i, _| b[i]);
-        let x = self.lu.solve(&bv);
-        (0..self.n).map(|i| x[(i, 0)]).collect()
+        let mut x = b.to_vec();
+        self.solve_in_place(&mut x);
+        x
     }
 
     /// Solves `A X = B` for every column of `B` at once (blocked, parallel in faer).
@@ -186,5 +254,32 @@ mod tests {
                 assert!((x.get(i, j) - xij).abs() < 1e-14);
             }
         }
+        let b_rows = b.to_row_major();
+        let x_rows = lu.solve_row_major(&b_rows, 2);
+        assert_eq!(x_rows, x.to_row_major());
+    }
+
+    #[test]
+    fn gemm_accumulates_a_row_major_product() {
+        // [1 2 3; 4 5 6] [1 0; 0 1; 1 1] = [4 5; 10 11]; C = [1 1; 1 1] - 2 A B.
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let b = [1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+        let mut c = [1.0; 4];
+        gemm_row_major(&mut c, -2.0, &a, &b, (2, 3, 2));
+        assert_eq!(c, [-7.0, -9.0, -19.0, -21.0]);
+    }
+
+    #[test]
+    fn lu_from_row_major_data_solves_exactly() {
+        // A x = b with x = (1, -2, 0.5) and A non-symmetric (row-major order matters).
+        let data = [2.0, 1.0, 0.0, 4.0, -6.0, 0.0, -2.0, 7.0, 2.0];
+        let b = [0.0, 16.0, -15.0];
+        let lu = DenseLu::from_row_major(3, &data);
+        let mut x = b.to_vec();
+        lu.solve_in_place(&mut x);
+        for (p, q) in x.iter().zip(&[1.0, -2.0, 0.5]) {
+            assert!((p - q).abs() < 1e-14, "{x:?}");
+        }
+        assert_eq!(lu.order(), 3);
     }
 }

@@ -1,8 +1,8 @@
 //! Linear algebra kernels: sparse CSR matrices ([`sparse`]), restarted
-//! GMRES for general real linear operators ([`mod@gmres`]), and the sparse
-//! envelope Cholesky factorisation of SPD matrices ([`cholesky`]).
-//!
-//! Dense linear algebra is left to nalgebra.
+//! GMRES for general real linear operators ([`mod@gmres`]), the sparse
+//! envelope Cholesky factorisation of SPD matrices ([`cholesky`]), and dense
+//! matrices, products and LU factorisations on row-major data ([`dense`], the
+//! only module that uses faer).
 
 pub mod cholesky;
 pub mod gmres;
@@ -12,4 +12,4 @@ pub use cholesky::{CholeskyError, SparseCholesky};
 pub use gmres::{gmres, gmres_preconditioned, GmresError, GmresParams, GmresReport};
 pub use sparse::{CsrMatrix, SparseError};
 pub mod dense;
-pub use dense::{DenseLu, DenseMatrix};
+pub use dense::{gemm_row_major, DenseLu, DenseMatrix};

@@ -31,10 +31,22 @@
 //! S gamma = D v_free - r,      S gamma = D Mob(M^-1 D^T gamma),
 //! ```
 //!
-//! solved by restarted GMRES, one mobility application per iteration (`S` is never formed;
-//! at level 3, `n = 642`, forming it would cost 642 mobility applications). For a
+//! solved by restarted GMRES, one mobility application per iteration (`S` is never formed
+//! here; at level 3, `n = 642`, forming it would cost 642 mobility applications). For a
 //! symmetric positive mobility (`Mob M^-1` SPD, e.g. [`super::mobility::LocalDrag`]) `S` is
 //! symmetric positive semi-definite.
+//!
+//! # Preconditioning
+//!
+//! `S` is a first-order operator (`D ~ grad`, the mobility smooths by one order), so its
+//! condition number grows like `sqrt(n)` and unpreconditioned GMRES needs ~100 iterations
+//! at level 3. [`TensionSolver::solve_preconditioned`] applies GMRES to `S P~^-1 u = b`,
+//! `gamma = P~^-1 u` (right preconditioning: the stopping test stays on the true residual
+//! `|b - S gamma| / |b|`, so the solution agrees with the unpreconditioned one to the
+//! tolerance) with `P~ = S(X~)` the dense Schur complement of a nearby geometry `X~`
+//! ([`SchurPreconditioner`], formed by the linearisation of the implicit time scheme, which
+//! has the dense mobility anyway). With the constant mode deflated, the preconditioner is
+//! `P P~^-1 P` (`P = I - 1 1^T/n`), so that every Krylov vector stays zero-mean.
 //!
 //! # The constant-tension mode
 //!
@@ -65,7 +77,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::{check_positive, local_slots, MassMatrix, MembraneError, MembraneQuadrature, Mobility};
-use crate::linalg::{gmres, CsrMatrix, GmresParams};
+use crate::linalg::{gmres, gmres_preconditioned, CsrMatrix, DenseLu, GmresParams};
 use crate::mesh::Point;
 
 /// The weak surface divergence `D` (n x 3n, column `3 i + c` = component `c` of control
@@ -256,6 +268,34 @@ pub struct TensionSolution {
     pub report: TensionReport,
 }
 
+/// The LU factors of a dense Schur complement `P~ = S(X~)` (`n x n`) of a geometry near the
+/// one solved for, applied as `z = P~^-1 v` (module documentation, "Preconditioning"). A
+/// singular `S(X~)` (constant mode null) must be regularised by the caller before
+/// factorising, e.g. `S + s 1 1^T`, which acts as the pseudo-inverse on zero-mean vectors
+/// when `S` is symmetric.
+#[derive(Debug)]
+pub struct SchurPreconditioner {
+    lu: DenseLu,
+}
+
+impl SchurPreconditioner {
+    /// Wraps the LU factors of `P~`.
+    pub fn new(lu: DenseLu) -> Self {
+        Self { lu }
+    }
+
+    /// `n`.
+    pub fn order(&self) -> usize {
+        self.lu.order()
+    }
+
+    /// `z = P~^-1 v`.
+    pub fn apply(&self, v: &[f64], z: &mut [f64]) {
+        z.copy_from_slice(v);
+        self.lu.solve_in_place(z);
+    }
+}
+
 /// Per-geometry operators of the tension solve.
 #[derive(Clone, Debug)]
 pub struct TensionSolver {
@@ -343,7 +383,29 @@ impl TensionSolver {
         v_free: &[Point],
         target: Option<&[f64]>,
     ) -> Result<TensionSolution, MembraneError> {
+        self.solve_preconditioned(mobility, v_free, target, None)
+    }
+
+    /// [`Self::solve`] with GMRES right-preconditioned by `precond` (module documentation,
+    /// "Preconditioning"; `None` = unpreconditioned). The result agrees with [`Self::solve`]
+    /// to the GMRES tolerance; only the iteration count changes.
+    pub fn solve_preconditioned(
+        &self,
+        mobility: &dyn Mobility,
+        v_free: &[Point],
+        target: Option<&[f64]>,
+        precond: Option<&SchurPreconditioner>,
+    ) -> Result<TensionSolution, MembraneError> {
         let n = self.mass.dim();
+        if let Some(p) = precond {
+            if p.order() != n {
+                return Err(MembraneError::WrongFieldLength {
+                    what: "tension preconditioner",
+                    got: p.order(),
+                    expected: n,
+                });
+            }
+        }
         if v_free.len() != n {
             return Err(MembraneError::WrongFieldLength {
                 what: "free velocity",
@@ -425,7 +487,23 @@ impl TensionSolver {
                     Err(e) => failure = Some(e),
                 }
             };
-            let rep = gmres(op, &b, &mut gamma, &self.params.gmres);
+            let rep = match precond {
+                None => gmres(op, &b, &mut gamma, &self.params.gmres),
+                Some(p) => {
+                    // z = P~^-1 v, projected onto the zero-mean space when deflating.
+                    let m_inv = |v: &[f64], z: &mut [f64]| {
+                        if deflate {
+                            let mut vp = v.to_vec();
+                            project(&mut vp);
+                            p.apply(&vp, z);
+                            project(z);
+                        } else {
+                            p.apply(v, z);
+                        }
+                    };
+                    gmres_preconditioned(op, m_inv, &b, &mut gamma, &self.params.gmres)
+                }
+            };
             if let Some(e) = failure.take() {
                 return Err(e);
             }

@@ -66,7 +66,9 @@ use crate::tabulate::{QuadPoint, QuadratureParams, Tabulation};
 pub use area::{AreaConstraint, GlobalConstraint, GlobalMeasure, SurfaceTension, VolumeConstraint};
 pub use helfrich::Helfrich;
 pub use hyperelastic::{Hyperelastic, HyperelasticLaw};
-pub use incompressibility::{Divergence, TensionParams, TensionSolution, TensionSolver};
+pub use incompressibility::{
+    Divergence, SchurPreconditioner, TensionParams, TensionSolution, TensionSolver,
+};
 pub use jacobian::{force_jacobian, ForceJacobian, JacobianTerm};
 pub use mass::MassMatrix;
 pub use mobility::{LocalDrag, Mobility, MobilityError, ProjectedDrag};

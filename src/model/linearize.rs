@@ -21,13 +21,18 @@
 //! right-hand sides for `G`, `3n` mass solves, the point Hessians of `H`,
 //! and a dense-times-sparse product (`rbcflow bench dynamics` reports it).
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use super::{Model, ModelError, State};
-use crate::linalg::{CsrMatrix, DenseLu, DenseMatrix};
+use crate::linalg::{gemm_row_major, CsrMatrix, DenseLu};
 use crate::membrane::incompressibility::Divergence;
-use crate::membrane::{force_jacobian, JacobianTerm, MassMatrix, PointDensity};
+use crate::membrane::{
+    force_jacobian, JacobianTerm, MassMatrix, PointDensity, SchurPreconditioner,
+};
 use crate::mesh::Point;
+use crate::stokes::StokesOperator;
 
 /// `J` of one state (row-major, `3n x 3n` on the flat positions `3 i + a`).
 #[derive(Clone, Debug)]
@@ -37,6 +42,11 @@ pub struct Linearization {
     /// Length of the flattened state (`3n`, or `6n` with a reference map).
     state_len: usize,
     jacobian: Vec<f64>,
+    /// The LU of the dense tension Schur complement `S = D G M^-1 D^T` of this state
+    /// (incompressible bilayers; shifted by `(|S|_F/n) 1 1^T` when its constant mode is
+    /// null), to precondition the tension solves of nearby states
+    /// ([`Model::evaluate_with`]).
+    tension_preconditioner: Option<Arc<SchurPreconditioner>>,
 }
 
 /// `W = I - c J` factorised, acting on whole flattened states (identity on the rows
@@ -67,17 +77,22 @@ impl Linearization {
         out
     }
 
+    /// The tension preconditioner of this state (incompressible bilayers only).
+    pub fn tension_preconditioner(&self) -> Option<&SchurPreconditioner> {
+        self.tension_preconditioner.as_deref()
+    }
+
     /// Factorises `I - c J` (`c = gamma h` in the scheme).
     pub fn factor(&self, c: f64) -> ImplicitSolver {
         let w = self.width;
-        let m = DenseMatrix::from_fn(w, w, |i, j| {
-            let d = if i == j { 1.0 } else { 0.0 };
-            d - c * self.jacobian[i * w + j]
-        });
+        let mut m: Vec<f64> = self.jacobian.par_iter().map(|j| -c * j).collect();
+        m.par_chunks_mut(w)
+            .enumerate()
+            .for_each(|(i, row)| row[i] += 1.0);
         ImplicitSolver {
             width: w,
             state_len: self.state_len,
-            lu: m.lu(),
+            lu: DenseLu::from_row_major(w, &m),
         }
     }
 }
@@ -92,8 +107,8 @@ impl ImplicitSolver {
             b.len(),
             self.state_len
         );
-        let mut k = self.lu.solve(&b[..self.width]);
-        k.extend_from_slice(&b[self.width..]);
+        let mut k = b.to_vec();
+        self.lu.solve_in_place(&mut k[..self.width]);
         k
     }
 }
@@ -101,6 +116,18 @@ impl ImplicitSolver {
 impl Model {
     /// The linearisation `J` at `state` (module documentation).
     pub fn linearize(&self, state: &State) -> Result<Linearization, ModelError> {
+        self.linearize_with(state, None)
+    }
+
+    /// [`Self::linearize`], reusing `operator` if it was assembled for this geometry and
+    /// viscosity ratio (e.g. kept by the evaluation at the same state,
+    /// [`super::Evaluation::take_operator`]); any other operator is ignored and the
+    /// geometry assembled anew. The result is the same either way.
+    pub fn linearize_with(
+        &self,
+        state: &State,
+        operator: Option<&StokesOperator>,
+    ) -> Result<Linearization, ModelError> {
         let x = &state.positions;
         let n = self.quad.n_control();
         let w = 3 * n;
@@ -121,8 +148,16 @@ impl Model {
         }
         let h = force_jacobian(&self.quad, &terms, x)?;
         let mass = MassMatrix::new(&self.quad, x)?;
-        let op = self.stokes.operator(x, self.params.viscosity_ratio)?;
-        let g = op.mobility_matrix().to_row_major();
+        let lambda = self.params.viscosity_ratio;
+        let assembled;
+        let op = match operator {
+            Some(op) if op.control() == x.as_slice() && op.lambda() == lambda => op,
+            _ => {
+                assembled = self.stokes.operator(x, lambda)?;
+                &assembled
+            }
+        };
+        let g = op.mobility_matrix();
         // B = G (M^-1 (x) I_3): row r of B is M^-1 applied to row r of G read as n points
         // (M symmetric).
         let mut b = vec![0.0; w * w];
@@ -162,26 +197,35 @@ impl Model {
                     .for_each(|(r, gj)| *r -= c * s * gj);
             });
         }
-        if self.params.kind.incompressible_bilayer() {
+        let tension_preconditioner = if self.params.kind.incompressible_bilayer() {
             let div = Divergence::new(&self.quad, x)?;
-            project_incompressible(
+            Some(Arc::new(project_incompressible(
                 &mut jac,
                 &b,
                 div.matrix(),
                 self.tension_params.null_mode_tol,
-            );
-        }
+            )))
+        } else {
+            None
+        };
         Ok(Linearization {
             width: w,
             state_len: if self.has_reference_map() { 2 * w } else { w },
             jacobian: jac,
+            tension_preconditioner,
         })
     }
 }
 
 /// `J <- P J` with `P = I - C S^-1 D`, `C = B D^T` (`3n x n`), `S = D C` (module
-/// documentation); `jac` and `b` are row-major `3n x 3n`, `d` is `n x 3n`.
-fn project_incompressible(jac: &mut [f64], b: &[f64], d: &CsrMatrix, null_mode_tol: f64) {
+/// documentation); `jac` and `b` are row-major `3n x 3n`, `d` is `n x 3n`. Returns the LU
+/// of `S` (shifted when its constant mode is null) as the tension preconditioner.
+fn project_incompressible(
+    jac: &mut [f64],
+    b: &[f64],
+    d: &CsrMatrix,
+    null_mode_tol: f64,
+) -> SchurPreconditioner {
     let n = d.nrows();
     let w = d.ncols();
     // C = B D^T: row r of C holds the rows of D dotted with row r of B.
@@ -223,10 +267,8 @@ fn project_incompressible(jac: &mut [f64], b: &[f64], d: &CsrMatrix, null_mode_t
             (0..n).for_each(|i| dj[i * w + col] -= mean);
         }
     }
-    let lu = DenseMatrix::from_row_major(n, n, &s).lu();
-    let x = lu.solve_matrix(&DenseMatrix::from_row_major(n, w, &dj));
-    let cx = DenseMatrix::from_row_major(w, n, &c)
-        .matmul(&x)
-        .to_row_major();
-    jac.par_iter_mut().zip(&cx).for_each(|(j, v)| *j -= v);
+    let lu = DenseLu::from_row_major(n, &s);
+    let x = lu.solve_row_major(&dj, w);
+    gemm_row_major(jac, -1.0, &c, &x, (w, n, w));
+    SchurPreconditioner::new(lu)
 }

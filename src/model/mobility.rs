@@ -7,18 +7,18 @@ use crate::mesh::Point;
 use crate::stokes::{BackgroundFlow, StokesOperator};
 
 /// Adapter around one assembled [`StokesOperator`] (one geometry, one viscosity ratio).
-pub struct StokesMobility<'op, 'solver> {
-    op: &'op StokesOperator<'solver>,
+pub struct StokesMobility<'op> {
+    op: &'op StokesOperator,
 }
 
-impl<'op, 'solver> StokesMobility<'op, 'solver> {
+impl<'op> StokesMobility<'op> {
     /// Wraps `op`.
-    pub fn new(op: &'op StokesOperator<'solver>) -> Self {
+    pub fn new(op: &'op StokesOperator) -> Self {
         Self { op }
     }
 }
 
-impl Mobility for StokesMobility<'_, '_> {
+impl Mobility for StokesMobility<'_> {
     /// `v = G q` (control-point velocities from the force-density coefficients `q`, the force
     /// per area exerted by the membrane on the fluid).
     fn velocity(&self, force_density: &[Point]) -> Result<Vec<Point>, MobilityError> {

@@ -393,6 +393,8 @@ pub struct Energies {
 /// Everything computed for one state.
 #[derive(Clone, Debug)]
 pub struct Evaluation {
+    /// The Stokes operator of the state, if kept ([`EvaluationHints::keep_operator`]).
+    operator: Option<Arc<crate::stokes::StokesOperator>>,
     /// `d/dt [X | R]`, flattened like [`State::flatten`].
     pub rate: Vec<f64>,
     /// Mesh (cytoskeleton) velocity `dX/dt`.
@@ -409,6 +411,27 @@ pub struct Evaluation {
     pub energies: Energies,
     /// `max_i |v_SC,i - v_BL,i|` over control points (0 without sliding).
     pub max_sliding: f64,
+}
+
+impl Evaluation {
+    /// Takes the kept Stokes operator of the evaluated state out (for
+    /// [`Model::linearize_with`] at the same state), freeing it from the evaluation.
+    pub fn take_operator(&mut self) -> Option<Arc<crate::stokes::StokesOperator>> {
+        self.operator.take()
+    }
+}
+
+/// Optional help for [`Model::evaluate_with`]; neither changes the result beyond the
+/// tolerances of the iterative solves.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EvaluationHints<'a> {
+    /// A linearisation at a nearby state: its dense tension Schur complement
+    /// ([`Linearization::tension_preconditioner`]) preconditions the tension solve.
+    pub linearization: Option<&'a Linearization>,
+    /// Keep the assembled Stokes operator in the evaluation
+    /// ([`Evaluation::take_operator`]) for a linearisation at the same state. It holds two
+    /// dense `3n x 3n` matrices (60 MB at level 3, 0.9 GB at level 4).
+    pub keep_operator: bool,
 }
 
 /// Checks a precomputed quasi-sphere against the model (see [`Model::with_reference`]).
@@ -732,6 +755,15 @@ impl Model {
     /// Forces, mass solve, Stokes, tension projection, sliding: the velocities of `state`
     /// (module documentation).
     pub fn evaluate(&self, state: &State) -> Result<Evaluation, ModelError> {
+        self.evaluate_with(state, EvaluationHints::default())
+    }
+
+    /// [`Self::evaluate`] with `hints` (a tension preconditioner, keeping the operator).
+    pub fn evaluate_with(
+        &self,
+        state: &State,
+        hints: EvaluationHints,
+    ) -> Result<Evaluation, ModelError> {
         let x = &state.positions;
         let n = self.quad.n_control();
         self.quad.check_ctrl(x)?;
@@ -778,7 +810,11 @@ impl Model {
                 None
             };
             let mob = StokesMobility::new(&op);
-            let sol = solver.solve(&mob, &v_free, target.as_deref())?;
+            let precond = hints
+                .linearization
+                .and_then(Linearization::tension_preconditioner)
+                .filter(|p| p.order() == n);
+            let sol = solver.solve_preconditioned(&mob, &v_free, target.as_deref(), precond)?;
             (sol.velocity, Some(sol.tension), Some(sol.report))
         } else {
             (v_free, None, None)
@@ -820,6 +856,7 @@ impl Model {
             rate.extend(dr.iter().flat_map(|p| [p.x, p.y, p.z]));
         }
         Ok(Evaluation {
+            operator: hints.keep_operator.then(|| Arc::new(op)),
             rate,
             mesh_velocity,
             bilayer_velocity: v_bl,

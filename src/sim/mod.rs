@@ -388,7 +388,7 @@ pub fn integrate_resumed(
         };
         let outcome = match &mut stepper {
             Stepper::Explicit => schemes::bs32_attempt(model, &y, &ev, ctx, &mut stats)?,
-            Stepper::Implicit(ros) => ros.attempt(model, (&y, &st, &ev), ctx, &mut stats)?,
+            Stepper::Implicit(ros) => ros.attempt(model, (&y, &st, &mut ev), ctx, &mut stats)?,
         };
         let (accepted, ratio) = match outcome {
             Attempt::Degenerate if h > params.min_step * 4.0 => {

@@ -1,7 +1,7 @@
 //! One attempted step of each scheme (the step-size control is in [`super::integrate`]).
 
 use super::{SimError, StepStats};
-use crate::model::{Evaluation, Linearization, Model, ModelError, State};
+use crate::model::{Evaluation, EvaluationHints, Linearization, Model, ModelError, State};
 
 /// Where and how large the attempted step is.
 #[derive(Clone, Copy)]
@@ -72,18 +72,19 @@ fn is_geometric(e: &ModelError) -> bool {
     )
 }
 
-/// Evaluates the rate at the flat state `y`: `Ok(None)` for a degenerate geometry.
+/// Evaluates the rate at the flat state `y` (with `hints`, [`Model::evaluate_with`]):
+/// `Ok(None)` for a degenerate geometry.
 fn evaluate(
     model: &Model,
     y: &[f64],
-    time: f64,
-    step: usize,
+    (time, step): (f64, usize),
+    hints: EvaluationHints,
     stats: &mut StepStats,
 ) -> Result<Option<Evaluation>, SimError> {
     stats.evaluations += 1;
     let wrap = |source: ModelError| SimError::Model { time, step, source };
     let s = model.unflatten(y).map_err(wrap)?;
-    match model.evaluate(&s) {
+    match model.evaluate_with(&s, hints) {
         Ok(e) => Ok(Some(e)),
         Err(e) if is_geometric(&e) => Ok(None),
         Err(e) => Err(wrap(e)),
@@ -109,15 +110,23 @@ pub(super) fn bs32_attempt(
         step,
     } = ctx;
     let k1 = &ev.rate;
-    let Some(e2) = evaluate(model, &axpy(y, &[(0.5 * h, k1)]), t + 0.5 * h, step, stats)? else {
+    let plain = EvaluationHints::default();
+    let Some(e2) = evaluate(
+        model,
+        &axpy(y, &[(0.5 * h, k1)]),
+        (t + 0.5 * h, step),
+        plain,
+        stats,
+    )?
+    else {
         return Ok(Attempt::Degenerate);
     };
     let k2 = &e2.rate;
     let Some(e3) = evaluate(
         model,
         &axpy(y, &[(0.75 * h, k2)]),
-        t + 0.75 * h,
-        step,
+        (t + 0.75 * h, step),
+        plain,
         stats,
     )?
     else {
@@ -135,7 +144,7 @@ pub(super) fn bs32_attempt(
     if let Some(index) = non_finite(&y_new) {
         return Ok(Attempt::NonFinite { index });
     }
-    let Some(e4) = evaluate(model, &y_new, t + h, step, stats)? else {
+    let Some(e4) = evaluate(model, &y_new, (t + h, step), plain, stats)? else {
         return Ok(Attempt::Degenerate);
     };
     let k4 = &e4.rate;
@@ -169,7 +178,11 @@ const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
 /// the `J` terms cancel in `y_{n+1} = y_n + h F + h^2/2 F'F + O(h^3)`). With the exact
 /// Jacobian the stability function is L-stable, so a step is bound by accuracy only.
 /// `J` is [`Model::linearize`], refreshed every `every` accepted steps and after a rejected
-/// step taken with an older `J`; `W` is factorised for every attempted step size.
+/// step taken with an older `J`; `W` is factorised for every attempted step size. The
+/// evaluation at an accepted `y_{n+1}` keeps its Stokes operator when `J` is due at the
+/// next step, and the linearisation there reuses it ([`Model::linearize_with`]); every
+/// evaluation of the step preconditions its tension solve with the Schur complement of `J`
+/// ([`crate::model::EvaluationHints`]).
 pub(super) struct Ros2 {
     every: usize,
     lin: Option<Linearization>,
@@ -199,7 +212,7 @@ impl Ros2 {
     pub(super) fn attempt(
         &mut self,
         model: &Model,
-        (y, state, ev): (&[f64], &State, &Evaluation),
+        (y, state, ev): (&[f64], &State, &mut Evaluation),
         ctx: StepContext,
         stats: &mut StepStats,
     ) -> Result<Attempt, SimError> {
@@ -209,12 +222,15 @@ impl Ros2 {
             t,
             step,
         } = ctx;
+        let operator = ev.take_operator();
         if self.lin.is_none() || self.age >= self.every {
-            let lin = model.linearize(state).map_err(|source| SimError::Model {
-                time: t,
-                step,
-                source,
-            })?;
+            let lin = model
+                .linearize_with(state, operator.as_deref())
+                .map_err(|source| SimError::Model {
+                    time: t,
+                    step,
+                    source,
+                })?;
             stats.jacobians += 1;
             self.lin = Some(lin);
             self.age = 0;
@@ -225,7 +241,12 @@ impl Ros2 {
         if let Some(index) = non_finite(&y2) {
             return Ok(Attempt::NonFinite { index });
         }
-        let Some(e2) = evaluate(model, &y2, t + h, step, stats)? else {
+        drop(operator);
+        let hints = EvaluationHints {
+            linearization: self.lin.as_ref(),
+            keep_operator: false,
+        };
+        let Some(e2) = evaluate(model, &y2, (t + h, step), hints, stats)? else {
             return Ok(Attempt::Degenerate);
         };
         let rhs = axpy(&e2.rate, &[(-2.0, &k1)]);
@@ -244,7 +265,12 @@ impl Ros2 {
             // Rejected: the evaluation at the proposal is not needed.
             return Ok(Attempt::Rejected { ratio });
         }
-        let Some(e_new) = evaluate(model, &y_new, t + h, step, stats)? else {
+        // Accepted, this step ages `J` by one: keep the operator if `J` is due next.
+        let hints = EvaluationHints {
+            keep_operator: self.age + 1 >= self.every,
+            ..hints
+        };
+        let Some(e_new) = evaluate(model, &y_new, (t + h, step), hints, stats)? else {
             return Ok(Attempt::Degenerate);
         };
         Ok(Attempt::Done {

@@ -216,7 +216,7 @@ pub(crate) fn add_element<const W: usize, const F: bool>(
 
 /// A row-major dense matrix with a parallel product (the single layer, and the double-layer
 /// system for GMRES, are only ever multiplied).
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub(crate) struct RowMajor {
     pub n: usize,
     pub data: Vec<f64>,

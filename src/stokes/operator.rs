@@ -1,6 +1,7 @@
 //! Assembly of the single- and double-layer operators for one geometry, and the solve.
 
 use std::f64::consts::PI;
+use std::sync::Arc;
 
 use nalgebra::Matrix3;
 use rayon::prelude::*;
@@ -13,7 +14,7 @@ use super::assembly::{
 use super::flow::BackgroundFlow;
 use super::kernels::full;
 use super::rules::{PlanGeometry, StokesQuadParams, StokesRules};
-use crate::linalg::{gmres, CsrMatrix, DenseLu, DenseMatrix, GmresError, GmresParams};
+use crate::linalg::{gmres, CsrMatrix, DenseLu, GmresError, GmresParams};
 use crate::mesh::{flatten, unflatten, Point};
 use crate::quadrature::QuadratureError;
 use crate::surface::LoopSurface;
@@ -68,6 +69,8 @@ pub enum StokesError {
 #[derive(Clone, Debug)]
 pub struct StokesSolver {
     surface: LoopSurface,
+    /// The limit-position mask `L` (shared with every operator).
+    limit: Arc<CsrMatrix>,
     rules: StokesRules,
     tables: Tables,
     params: StokesParams,
@@ -91,9 +94,16 @@ enum System {
     Dense(RowMajor),
 }
 
-/// The operators of one geometry and viscosity ratio.
-pub struct StokesOperator<'a> {
-    solver: &'a StokesSolver,
+/// The operators of one geometry and viscosity ratio. Self-contained (no borrow of the
+/// solver), so that it can be kept with an evaluation and reused by a linearisation of the
+/// same geometry ([`Self::control`]).
+pub struct StokesOperator {
+    /// The limit-position mask `L`.
+    limit: Arc<CsrMatrix>,
+    /// How `A U = b` is solved.
+    solve: SolveMethod,
+    /// The control points the operator was assembled for.
+    control: Vec<Point>,
     lambda: f64,
     /// Collocation points (limit points of the control vertices).
     pub collocation: Vec<Point>,
@@ -195,6 +205,7 @@ impl StokesSolver {
         let tables = Tables::new(&rules);
         Ok(Self {
             surface: surface.clone(),
+            limit: Arc::new(surface.limit().position.clone()),
             rules,
             tables,
             params,
@@ -212,11 +223,11 @@ impl StokesSolver {
     }
 
     fn limit(&self) -> &CsrMatrix {
-        &self.surface.limit().position
+        &self.limit
     }
 
     /// Assembles the operators for control points `ctrl` and viscosity ratio `lambda`.
-    pub fn operator(&self, ctrl: &[Point], lambda: f64) -> Result<StokesOperator<'_>, StokesError> {
+    pub fn operator(&self, ctrl: &[Point], lambda: f64) -> Result<StokesOperator, StokesError> {
         if !(lambda.is_finite() && lambda > 0.0) {
             return Err(StokesError::ViscosityRatio(lambda));
         }
@@ -287,10 +298,7 @@ impl StokesSolver {
             System::Limit
         } else {
             match self.params.solve {
-                SolveMethod::Lu => {
-                    let lu = DenseMatrix::from_row_major(width, width, &a_data).lu();
-                    System::Lu(lu)
-                }
+                SolveMethod::Lu => System::Lu(DenseLu::from_row_major(width, &a_data)),
                 SolveMethod::Gmres { .. } => System::Dense(RowMajor {
                     n: width,
                     data: a_data,
@@ -298,7 +306,9 @@ impl StokesSolver {
             }
         };
         Ok(StokesOperator {
-            solver: self,
+            limit: self.limit.clone(),
+            solve: self.params.solve,
+            control: ctrl.to_vec(),
             lambda,
             collocation: prep.collocation,
             single,
@@ -515,32 +525,46 @@ impl StokesSolver {
     }
 }
 
-impl StokesOperator<'_> {
-    /// The mobility `G` of this geometry as a dense `3n x 3n` matrix: control velocities
-    /// `U = G q` (flat, `3 i + a`) of the force density coefficients `q` without background
-    /// flow, i.e. `G = A^-1 S` with `A` the system matrix of [`Self::velocity`] (`L` for
-    /// lambda = 1) and `S` the single layer. Cost: one blocked LU solve with `3n`
+impl std::fmt::Debug for StokesOperator {
+    /// Sizes only (the matrices hold `(3n)^2` numbers each).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StokesOperator")
+            .field("control_points", &self.control.len())
+            .field("lambda", &self.lambda)
+            .field("solve", &self.solve)
+            .finish_non_exhaustive()
+    }
+}
+
+impl StokesOperator {
+    /// The control points of the geometry this operator was assembled for.
+    pub fn control(&self) -> &[Point] {
+        &self.control
+    }
+
+    /// The mobility `G` of this geometry as a dense `3n x 3n` matrix, row-major: control
+    /// velocities `U = G q` (flat, `3 i + a`) of the force density coefficients `q` without
+    /// background flow, i.e. `G = A^-1 S` with `A` the system matrix of [`Self::velocity`]
+    /// (`L` for lambda = 1) and `S` the single layer. Cost: one blocked LU solve with `3n`
     /// right-hand sides (plus the LU of `L` for lambda = 1, or of `A` when the operator was
     /// built for GMRES). Used by the linearly implicit time scheme.
-    pub fn mobility_matrix(&self) -> DenseMatrix {
+    pub fn mobility_matrix(&self) -> Vec<f64> {
         let width = self.single.n;
-        let s = DenseMatrix::from_row_major(width, width, &self.single.data);
+        let s = &self.single.data;
         match &self.system {
-            System::Lu(lu) => lu.solve_matrix(&s),
-            System::Dense(a) => DenseMatrix::from_row_major(width, width, &a.data)
-                .lu()
-                .solve_matrix(&s),
+            System::Lu(lu) => lu.solve_row_major(s, width),
+            System::Dense(a) => DenseLu::from_row_major(width, &a.data).solve_row_major(s, width),
             System::Limit => {
-                let mut l = DenseMatrix::zeros(width, width);
-                let limit = self.solver.limit();
+                let mut l = vec![0.0; width * width];
+                let limit = &self.limit;
                 for k in 0..limit.nrows() {
                     for (j, v) in limit.row(k) {
                         for a in 0..3 {
-                            l.set(dof(k, a), dof(j, a), v);
+                            l[dof(k, a) * width + dof(j, a)] = v;
                         }
                     }
                 }
-                l.lu().solve_matrix(&s)
+                DenseLu::from_row_major(width, &l).solve_row_major(s, width)
             }
         }
     }
@@ -572,8 +596,8 @@ impl StokesOperator<'_> {
                 rhs[dof(k, a)] += u[a];
             }
         }
-        let limit = self.solver.limit();
-        let gmres_params = match self.solver.params.solve {
+        let limit = &self.limit;
+        let gmres_params = match self.solve {
             SolveMethod::Gmres {
                 rel_tol,
                 restart,
