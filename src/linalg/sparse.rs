@@ -541,6 +541,57 @@ impl CsrMatrix {
             .unwrap_or_else(|e| panic!("CsrMatrix::matmul: {e}"))
     }
 
+    /// `C = B A` for a dense row-major `B` (`m x nrows`, `m = b.len() / nrows`), returned
+    /// row-major (`m x ncols`): `C_rj = sum_k B_rk A_kj`, summed over `k` in increasing order
+    /// (as the row-by-row product would). Rows of `B` are taken [`Self::LEFT_MUL_BLOCK`] at a
+    /// time, transposed, so that each stored entry `A_kj` updates a contiguous block of
+    /// outputs (vectorised), in parallel over blocks.
+    pub fn left_mul_dense(&self, b: &[f64]) -> Vec<f64> {
+        use rayon::prelude::*;
+        const R: usize = CsrMatrix::LEFT_MUL_BLOCK;
+        let (n, w) = (self.nrows, self.ncols);
+        assert!(
+            n > 0 && b.len() % n == 0,
+            "CsrMatrix::left_mul_dense: {} entries for {n} columns",
+            b.len()
+        );
+        let mut c = vec![0.0; (b.len() / n) * w];
+        c.par_chunks_mut(R * w)
+            .zip(b.par_chunks(R * n))
+            .for_each(|(c_blk, b_blk)| {
+                let rows = b_blk.len() / n;
+                // bt[k * R + i] = B_(r0 + i) k, ct[j * R + i] = C_(r0 + i) j.
+                let mut bt = vec![0.0; n * R];
+                for (i, b_row) in b_blk.chunks_exact(n).enumerate() {
+                    for (k, &v) in b_row.iter().enumerate() {
+                        bt[k * R + i] = v;
+                    }
+                }
+                let mut ct = vec![0.0; w * R];
+                for (k, bk) in bt.chunks_exact(R).enumerate() {
+                    if bk.iter().all(|&v| v == 0.0) {
+                        continue;
+                    }
+                    let range = self.row_ptr[k]..self.row_ptr[k + 1];
+                    for (&j, &a) in self.col_idx[range.clone()].iter().zip(&self.values[range]) {
+                        let out = &mut ct[j * R..(j + 1) * R];
+                        for (o, &bv) in out.iter_mut().zip(bk) {
+                            *o += bv * a;
+                        }
+                    }
+                }
+                for (i, c_row) in c_blk.chunks_exact_mut(w).enumerate().take(rows) {
+                    for (j, cv) in c_row.iter_mut().enumerate() {
+                        *cv = ct[j * R + i];
+                    }
+                }
+            });
+        c
+    }
+
+    /// Rows of `B` per block in [`Self::left_mul_dense`].
+    pub const LEFT_MUL_BLOCK: usize = 8;
+
     /// Dense copy, `dense[i][j] = A_ij` (for tests and small problems).
     pub fn to_dense(&self) -> Vec<Vec<f64>> {
         let mut dense = vec![vec![0.0; self.ncols]; self.nrows];
@@ -587,6 +638,38 @@ mod tests {
         (0..count)
             .map(|_| (rng.below(nrows), rng.below(ncols), rng.uniform()))
             .collect()
+    }
+
+    #[test]
+    fn left_mul_dense_matches_the_exact_product() {
+        // B (2 x 3) times A = [1 0 2; 0 3 0; 4 0 5] (stored sparse): exact small integers.
+        let a = CsrMatrix::from_triplets(
+            3,
+            3,
+            &[
+                (0, 0, 1.0),
+                (0, 2, 2.0),
+                (1, 1, 3.0),
+                (2, 0, 4.0),
+                (2, 2, 5.0),
+            ],
+        );
+        let b = [1.0, 2.0, 3.0, -1.0, 0.0, 1.0];
+        assert_eq!(a.left_mul_dense(&b), vec![13.0, 6.0, 17.0, 3.0, 0.0, 3.0]);
+        // More rows than one block, a rectangular A, against the dense reference.
+        let mut rng = Rng(7);
+        let (m, n, w) = (2 * CsrMatrix::LEFT_MUL_BLOCK + 3, 11, 7);
+        let t = random_triplets(&mut rng, n, w, 30);
+        let a = CsrMatrix::from_triplets(n, w, &t);
+        let d = dense_from_triplets(n, w, &t);
+        let b: Vec<f64> = (0..m * n).map(|_| rng.uniform()).collect();
+        let c = a.left_mul_dense(&b);
+        for r in 0..m {
+            for j in 0..w {
+                let exact: f64 = (0..n).map(|k| b[r * n + k] * d[k][j]).sum();
+                assert!((c[r * w + j] - exact).abs() < 1e-14, "({r}, {j})");
+            }
+        }
     }
 
     /// Dense reference built by plain accumulation of the triplets.

@@ -173,19 +173,7 @@ impl Model {
                 }
             });
         // J = B H_local - sum c (B g) g^T.
-        let local = &h.local;
-        let mut jac = vec![0.0; w * w];
-        jac.par_chunks_mut(w)
-            .zip(b.par_chunks(w))
-            .for_each(|(j_row, b_row)| {
-                for (k, &bk) in b_row.iter().enumerate() {
-                    if bk != 0.0 {
-                        for (col, v) in local.row(k) {
-                            j_row[col] += bk * v;
-                        }
-                    }
-                }
-            });
+        let mut jac = h.local.left_mul_dense(&b);
         for (c, gvec) in &h.rank_one {
             let bg: Vec<f64> = b
                 .par_chunks(w)
