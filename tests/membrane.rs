@@ -836,23 +836,18 @@ fn preconditioned_tension_solve_matches_the_plain_one() {
         let sol = solver
             .solve_preconditioned(&mob, &v_free, None, Some(p))
             .unwrap();
-        let dg: Vec<f64> = sol
-            .tension
-            .iter()
-            .zip(&plain.tension)
-            .map(|(a, b)| a - b)
-            .collect();
+        let dg = distance(&sol.tension, &plain.tension);
         println!(
             "{name}: {} iterations (plain {}), |dgamma|/|gamma| = {:.1e}, residual {:.1e}",
             sol.report.iterations,
             plain.report.iterations,
-            norm(&dg) / gn,
+            dg / gn,
             sol.report.divergence_residual
         );
         assert!(sol.report.iterations <= max_it, "{:?}", sol.report);
         assert!(plain.report.iterations > 5 * max_it);
         assert!(sol.report.divergence_residual < 1.5 * tol);
-        assert!(norm(&dg) < 1e-8 * gn);
+        assert!(dg < 1e-8 * gn);
     }
     // Deflated constant mode.
     let (sphere, quad) = build(ShapeKind::Sphere, 2);
@@ -878,13 +873,16 @@ fn preconditioned_tension_solve_matches_the_plain_one() {
     assert!(sol.report.deflated && sol.report.iterations <= 2);
     assert!(sol.report.divergence_residual < 1.5 * tol);
     assert!(sol.tension.iter().sum::<f64>().abs() < 1e-12 * norm(&sol.tension) * (n as f64).sqrt());
-    let dg: Vec<f64> = sol
-        .tension
-        .iter()
-        .zip(&plain.tension)
-        .map(|(a, b)| a - b)
-        .collect();
-    assert!(norm(&dg) < 1e-8 * norm(&plain.tension));
+    assert!(distance(&sol.tension, &plain.tension) < 1e-8 * norm(&plain.tension));
+}
+
+/// `|a - b|` (Euclidean).
+fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn norm(x: &[f64]) -> f64 {

@@ -190,15 +190,8 @@ impl DenseLu {
         DenseMatrix { m: x }.to_row_major()
     }
 
-    /// Solves `A x = b`.
+    /// Solves `A x = b` (lengths checked by [`Self::solve_in_place`]).
     pub fn solve(&self, b: &[f64]) -> Vec<f64> {
-        assert_eq!(
-            b.len(),
-            self.n,
-            "right-hand side of {} for order {}",
-            b.len(),
-            self.n
-        );
         let mut x = b.to_vec();
         self.solve_in_place(&mut x);
         x
