@@ -24,15 +24,19 @@
 //! right-hand sides for `G`, `3n` mass solves, the point Hessians of `H`,
 //! and a dense-times-sparse product (`rbcflow bench dynamics` reports it).
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use super::{Model, ModelError, State, VesicleMesh};
-use crate::linalg::{CsrMatrix, DenseLu, DenseMatrix};
+use crate::linalg::{gemm_row_major, CsrMatrix, DenseLu};
 use crate::membrane::incompressibility::Divergence;
 use crate::membrane::{
-    force_jacobian, Hyperelastic, JacobianTerm, MassMatrix, MembraneEnergy, PointDensity, Sliding,
+    force_jacobian, Hyperelastic, JacobianTerm, MassMatrix, MembraneEnergy, PointDensity,
+    SchurPreconditioner, Sliding,
 };
 use crate::mesh::Point;
+use crate::stokes::StokesOperator;
 
 /// `J` of one state (row-major, `3n x 3n` on the flat positions `3 i + a`).
 #[derive(Clone, Debug)]
@@ -42,6 +46,11 @@ pub struct Linearization {
     /// Length of the flattened state (`3n`, or `6n` with a reference map).
     state_len: usize,
     jacobian: Vec<f64>,
+    /// The LU of the dense tension Schur complement `S = D G M^-1 D^T` of this state
+    /// (incompressible bilayers; shifted by `(|S|_F/n) 1 1^T` when its constant mode is
+    /// null), to precondition the tension solves of nearby states
+    /// ([`Model::evaluate_with`]).
+    tension_preconditioner: Option<Arc<SchurPreconditioner>>,
 }
 
 /// `W = I - c J` factorised, acting on whole flattened states (identity on the rows
@@ -72,17 +81,22 @@ impl Linearization {
         out
     }
 
+    /// The tension preconditioner of this state (incompressible bilayers only).
+    pub fn tension_preconditioner(&self) -> Option<&SchurPreconditioner> {
+        self.tension_preconditioner.as_deref()
+    }
+
     /// Factorises `I - c J` (`c = gamma h` in the scheme).
     pub fn factor(&self, c: f64) -> ImplicitSolver {
         let w = self.width;
-        let m = DenseMatrix::from_fn(w, w, |i, j| {
-            let d = if i == j { 1.0 } else { 0.0 };
-            d - c * self.jacobian[i * w + j]
-        });
+        let mut m: Vec<f64> = self.jacobian.par_iter().map(|j| -c * j).collect();
+        m.par_chunks_mut(w)
+            .enumerate()
+            .for_each(|(i, row)| row[i] += 1.0);
         ImplicitSolver {
             width: w,
             state_len: self.state_len,
-            lu: m.lu(),
+            lu: DenseLu::from_row_major(w, &m),
         }
     }
 }
@@ -97,8 +111,8 @@ impl ImplicitSolver {
             b.len(),
             self.state_len
         );
-        let mut k = self.lu.solve(&b[..self.width]);
-        k.extend_from_slice(&b[self.width..]);
+        let mut k = b.to_vec();
+        self.lu.solve_in_place(&mut k[..self.width]);
         k
     }
 }
@@ -106,16 +120,20 @@ impl ImplicitSolver {
 impl Model {
     /// The linearisation `J` at `state` (module documentation).
     pub fn linearize(&self, state: &State) -> Result<Linearization, ModelError> {
-        self.linearize_with(state, None)
+        self.linearize_with(state, None, None)
     }
 
-    /// [`Model::linearize`] given the lipid velocity of `state` if known (e.g. from its
-    /// evaluation); a vesicle whose nodes do not follow the lipid needs it, and it is
-    /// evaluated here otherwise.
+    /// [`Self::linearize`] given the lipid velocity of `state` if known (e.g. from its
+    /// evaluation; a vesicle whose nodes do not follow the lipid needs it, and it is
+    /// evaluated here otherwise), reusing `operator` if it was assembled for this geometry
+    /// and viscosity ratio (e.g. kept by the evaluation at the same state,
+    /// [`super::Evaluation::take_operator`]); any other operator is ignored and the
+    /// geometry assembled anew. The result is the same either way.
     pub fn linearize_with(
         &self,
         state: &State,
         lipid_velocity: Option<&[Point]>,
+        operator: Option<&StokesOperator>,
     ) -> Result<Linearization, ModelError> {
         let x = &state.positions;
         let n = self.quad.n_control();
@@ -136,9 +154,17 @@ impl Model {
             terms.push(JacobianTerm::Global(a));
         }
         let h = force_jacobian(&self.quad, &terms, x)?;
-        let mass = std::sync::Arc::new(MassMatrix::new(&self.quad, x)?);
-        let op = self.stokes.operator(x, self.params.viscosity_ratio)?;
-        let g = op.mobility_matrix().to_row_major();
+        let mass = Arc::new(MassMatrix::new(&self.quad, x)?);
+        let lambda = self.params.viscosity_ratio;
+        let assembled;
+        let op = match operator {
+            Some(op) if op.control() == x.as_slice() && op.lambda() == lambda => op,
+            _ => {
+                assembled = self.stokes.operator(x, lambda)?;
+                &assembled
+            }
+        };
+        let g = op.mobility_matrix();
         // B = G (M^-1 (x) I_3): row r of B is M^-1 applied to row r of G read as n points
         // (M symmetric).
         let mut b = vec![0.0; w * w];
@@ -154,19 +180,7 @@ impl Model {
                 }
             });
         // J = B H_local - sum c (B g) g^T.
-        let local = &h.local;
-        let mut jac = vec![0.0; w * w];
-        jac.par_chunks_mut(w)
-            .zip(b.par_chunks(w))
-            .for_each(|(j_row, b_row)| {
-                for (k, &bk) in b_row.iter().enumerate() {
-                    if bk != 0.0 {
-                        for (col, v) in local.row(k) {
-                            j_row[col] += bk * v;
-                        }
-                    }
-                }
-            });
+        let mut jac = h.local.left_mul_dense(&b);
         for (c, gvec) in &h.rank_one {
             let bg: Vec<f64> = b
                 .par_chunks(w)
@@ -178,15 +192,17 @@ impl Model {
                     .for_each(|(r, gj)| *r -= c * s * gj);
             });
         }
-        if self.params.kind.incompressible_bilayer() {
+        let tension_preconditioner = if self.params.kind.incompressible_bilayer() {
             let div = Divergence::new(&self.quad, x)?;
-            project_incompressible(
+            Some(Arc::new(project_incompressible(
                 &mut jac,
                 &b,
                 div.matrix(),
                 self.tension_params.null_mode_tol,
-            );
-        }
+            )))
+        } else {
+            None
+        };
         if let Some(kind) = self.params.tangential_mesh_motion() {
             let v = match lipid_velocity {
                 Some(v) => v.to_vec(),
@@ -201,6 +217,7 @@ impl Model {
             width: w,
             state_len: if self.has_reference_map() { 2 * w } else { w },
             jacobian: jac,
+            tension_preconditioner,
         })
     }
 }
@@ -332,8 +349,14 @@ impl Model {
 }
 
 /// `J <- P J` with `P = I - C S^-1 D`, `C = B D^T` (`3n x n`), `S = D C` (module
-/// documentation); `jac` and `b` are row-major `3n x 3n`, `d` is `n x 3n`.
-fn project_incompressible(jac: &mut [f64], b: &[f64], d: &CsrMatrix, null_mode_tol: f64) {
+/// documentation); `jac` and `b` are row-major `3n x 3n`, `d` is `n x 3n`. Returns the LU
+/// of `S` (shifted when its constant mode is null) as the tension preconditioner.
+fn project_incompressible(
+    jac: &mut [f64],
+    b: &[f64],
+    d: &CsrMatrix,
+    null_mode_tol: f64,
+) -> SchurPreconditioner {
     let n = d.nrows();
     let w = d.ncols();
     // C = B D^T: row r of C holds the rows of D dotted with row r of B.
@@ -375,10 +398,8 @@ fn project_incompressible(jac: &mut [f64], b: &[f64], d: &CsrMatrix, null_mode_t
             (0..n).for_each(|i| dj[i * w + col] -= mean);
         }
     }
-    let lu = DenseMatrix::from_row_major(n, n, &s).lu();
-    let x = lu.solve_matrix(&DenseMatrix::from_row_major(n, w, &dj));
-    let cx = DenseMatrix::from_row_major(w, n, &c)
-        .matmul(&x)
-        .to_row_major();
-    jac.par_iter_mut().zip(&cx).for_each(|(j, v)| *j -= v);
+    let lu = DenseLu::from_row_major(n, &s);
+    let x = lu.solve_row_major(&dj, w);
+    gemm_row_major(jac, -1.0, &c, &x, (w, n, w));
+    SchurPreconditioner::new(lu)
 }

@@ -644,8 +644,8 @@ impl Scene {
                 });
             }
             model.vesicle_mesh = v;
-            model.mesh_relaxation = (v == VesicleMesh::Regularised)
-                .then_some(crate::model::DEFAULT_MESH_RELAXATION);
+            model.mesh_relaxation =
+                (v == VesicleMesh::Regularised).then_some(crate::model::DEFAULT_MESH_RELAXATION);
         }
         if let Some(k) = m.mesh_relaxation {
             if model.tangential_mesh_motion() != Some(VesicleMesh::Regularised) {
