@@ -1096,10 +1096,10 @@ fn displaced(control: &[Point], a: f64) -> Vec<Point> {
 fn linearization_includes_the_vesicle_mesh_regularisation() {
     let mut params = ModelParams::paper(ModelKind::Vesicle);
     params.bilayer.bending = 0.0;
-    assert_eq!(
-        params.vesicle_mesh,
-        rbcflow::model::VesicleMesh::Regularised
-    );
+    // Opt-in (the default is `Normal`): what the scene key `vesicle_mesh = "regularised"`
+    // sets.
+    params.vesicle_mesh = rbcflow::model::VesicleMesh::Regularised;
+    params.mesh_relaxation = Some(rbcflow::model::DEFAULT_MESH_RELAXATION);
     let (shape, model) = discocyte_at_rest(params);
     let mut rng = rbcflow::membrane::check::Xorshift::new(7);
     for a in [0.0, 0.05] {
