@@ -271,6 +271,16 @@ fn check_oblate(c0: f64) {
     );
 }
 
+/// Semi-axes (ascending) of a prolate shape of aspect 1.5, axisymmetric to 1 %.
+fn assert_prolate_of_aspect_1p5(axes: &[f64; 3]) {
+    assert!(
+        axes[2] / axes[0] > 1.4 && axes[2] / axes[0] < 1.6,
+        "aspect {}",
+        axes[2] / axes[0]
+    );
+    assert!(axes[1] / axes[0] < 1.01, "not axisymmetric: {axes:?}");
+}
+
 #[test]
 fn free_quasi_sphere_from_the_discocyte_is_prolate() {
     let (shape, quad) = build(ShapeKind::Biconcave, 2);
@@ -285,12 +295,7 @@ fn free_quasi_sphere_from_the_discocyte_is_prolate() {
     // v > 0.65 at C0 = 0): measured semi-axes 0.996, 0.998, 1.50, i.e. a prolate spheroid-like
     // shape of aspect 1.5 (v = 0.96 exactly for a prolate spheroid of aspect 1.5), nearly
     // axisymmetric about its long axis, which lies in the discocyte's plane.
-    assert!(
-        axes[2] / axes[0] > 1.4 && axes[2] / axes[0] < 1.6,
-        "aspect {}",
-        axes[2] / axes[0]
-    );
-    assert!(axes[1] / axes[0] < 1.01, "not axisymmetric: {axes:?}");
+    assert_prolate_of_aspect_1p5(&axes);
     assert!(dirs[2].z.abs() < 1e-2, "long axis along {:?}", dirs[2]);
     assert_eq!(q.report.symmetry_multipliers, vec![0.0; 6]);
 }
@@ -310,12 +315,7 @@ fn prolate_quasi_sphere_takes_the_chosen_long_axis() {
     let (axes, dirs) = summary(&quad, &shape.control, &q);
     check_constraints(&quad, &shape.control, &q);
     check_energies(&q);
-    assert!(
-        axes[2] / axes[0] > 1.4 && axes[2] / axes[0] < 1.6,
-        "aspect {}",
-        axes[2] / axes[0]
-    );
-    assert!(axes[1] / axes[0] < 1.01, "not axisymmetric: {axes:?}");
+    assert_prolate_of_aspect_1p5(&axes);
     assert!(
         dirs[2].y.abs() > 1.0 - 1e-6,
         "long axis along {:?}",
@@ -607,13 +607,18 @@ end = 1.0
     assert_eq!(m.quasi_sphere_params(), Some(QuasiSphereParams::paper(0.0)));
     let m = resolve("reference_symmetry = \"free\"").unwrap().model;
     assert_eq!(m.quasi_sphere_params().unwrap().symmetry, Symmetry::Free);
+    let m = resolve("reference_symmetry = \"prolate-x\"").unwrap().model;
+    assert_eq!(
+        m.quasi_sphere_params().unwrap().symmetry,
+        Symmetry::ProlateX
+    );
     let e = resolve("reference_symmetry = \"prolate\"")
         .unwrap_err()
         .to_string();
     assert!(
         e.contains("model.reference_symmetry")
             && e.contains("prolate")
-            && e.contains("expected `axisymmetric` or `free`"),
+            && e.contains("`axisymmetric`, `free`, `prolate-x`, `prolate-y`, `prolate-z`"),
         "{e}"
     );
     let e = Scene::from_toml(&base.replace(

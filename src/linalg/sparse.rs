@@ -551,7 +551,7 @@ impl CsrMatrix {
         const R: usize = CsrMatrix::LEFT_MUL_BLOCK;
         let (n, w) = (self.nrows, self.ncols);
         assert!(
-            n > 0 && b.len() % n == 0,
+            n > 0 && b.len().is_multiple_of(n),
             "CsrMatrix::left_mul_dense: {} entries for {n} columns",
             b.len()
         );
