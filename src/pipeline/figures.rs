@@ -128,7 +128,7 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
     out
 }
 
-fn case_by_name<'a>(d: &'a StudyData, name: &str) -> &'a CaseDef {
+pub(crate) fn case_by_name<'a>(d: &'a StudyData, name: &str) -> &'a CaseDef {
     d.cases
         .iter()
         .find(|c| c.name == name)

@@ -11,7 +11,7 @@
 
 use super::case::match_cases;
 use super::config::{PanelKind, PanelSpec};
-use super::figures::{model_color, parse_mark, StudyData};
+use super::figures::{case_by_name, model_color, parse_mark, StudyData};
 use super::snapshots::{at_time, SampledState, SectionPlane};
 use crate::mesh::Point;
 use crate::plot::{colors, Axis, ColorBar, Fill, Mark, Panel, Rgb, Series};
@@ -126,7 +126,7 @@ pub fn section_panel(
     for s in &p.series {
         for name in match_cases(all_names, &s.cases) {
             let st = state_at(d, &name, t)?;
-            let case = d.cases.iter().find(|c| c.name == name).expect("a case");
+            let case = case_by_name(d, &name);
             let mark = s.mark.as_deref().and_then(parse_mark).unwrap_or(Mark::Line);
             let loops = st.section(plane)?;
             for (k, lp) in loops.iter().enumerate() {
@@ -159,7 +159,7 @@ pub fn section_field_panel(
     let marks = [Mark::Line, Mark::Dashed, Mark::Points];
     for s in &p.series {
         for name in match_cases(all_names, &s.cases) {
-            let case = d.cases.iter().find(|c| c.name == name).expect("a case");
+            let case = case_by_name(d, &name);
             let base = s.label.clone().unwrap_or_else(|| case.label.clone());
             for (k, &t) in p.times.as_deref().expect("checked").iter().enumerate() {
                 let st = state_at(d, &name, t)?;
@@ -218,7 +218,7 @@ pub fn surface_panel(
         .flat_map(|s| match_cases(all_names, &s.cases))
         .next()
         .expect("checked: one case");
-    let case = d.cases.iter().find(|c| c.name == name).expect("a case");
+    let case = case_by_name(d, &name);
     let st = state_at(d, &name, t)?;
     let shape = case.resolved.shape.build().map_err(|e| e.to_string())?;
     let refine = VIEW_LEVEL.saturating_sub(case.resolved.shape.level);
