@@ -245,6 +245,10 @@ fn bad_pipeline_files_exit_two_naming_the_problem() {
             "capsul",
         ),
         (good.replace("[pipeline]", "[pipeline"), "syntax"),
+        (
+            good.replace("name = \"b\"", "name = \"b\"\npartner = \"c\""),
+            "partner",
+        ),
     ];
     for (i, (text_, needle)) in cases.iter().enumerate() {
         let dir = tmp(&format!("bad{i}"));
@@ -299,6 +303,32 @@ fn keys_change_with_the_scene() {
     assert_ne!(resolve_study(&p3, "ci", "tiny").unwrap()[0].key, a[0].key);
     // The point's conversion is recorded: Ca = tau R / mu_s.
     assert!((a[0].derived.rate - 0.5 * 2.8206e-6 / 6e-6).abs() < 1e-4);
+}
+
+/// The quasi-sphere cases of `reference-shapes` are the scenes of `tank-treading`: the same
+/// cache entries, computed once.
+#[test]
+fn reference_shapes_reuse_the_tank_treading_cases() {
+    use rbcflow::pipeline::case::resolve_study;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipeline.toml");
+    let p = rbcflow::pipeline::config::Pipeline::load(&path).unwrap();
+    for profile in ["quick", "paper"] {
+        let tt = resolve_study(&p, profile, "tank-treading").unwrap();
+        let rs = resolve_study(&p, profile, "reference-shapes").unwrap();
+        let key = |cases: &[rbcflow::pipeline::case::CaseDef], n: &str| {
+            cases.iter().find(|c| c.name == n).unwrap().key.clone()
+        };
+        for (a, b) in [
+            ("capsule_ip", "capsule_qs_ip"),
+            ("capsule_vort", "capsule_qs_vort"),
+            ("cc_ip", "cc_qs_ip"),
+            ("cc_vort", "cc_qs_vort"),
+        ] {
+            assert_eq!(key(&tt, a), key(&rs, b), "{profile}: {a} against {b}");
+        }
+        assert_ne!(key(&rs, "capsule_disc_ip"), key(&rs, "capsule_qs_ip"));
+        assert_ne!(key(&tt, "capsule_ip"), key(&tt, "capsule_vort"));
+    }
 }
 
 /// The project's own pipeline.toml is valid at every profile.

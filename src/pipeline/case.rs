@@ -35,6 +35,8 @@ pub struct CaseDef {
     pub name: String,
     pub label: String,
     pub profile: String,
+    /// The case this one is compared with by a time shift (`CaseSpec::partner`).
+    pub partner: Option<String>,
     /// The study point after the case's `point.*` overrides.
     pub point: Point,
     /// What the point converts to.
@@ -248,6 +250,7 @@ pub fn resolve_study(
             out.push(CaseDef {
                 study: study_name.to_string(),
                 label: c.label.clone().unwrap_or_else(|| name.clone()),
+                partner: c.partner.clone(),
                 name,
                 profile: profile.to_string(),
                 point,

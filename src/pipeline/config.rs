@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use super::expr::Expr;
-use super::measure::QUANTITIES;
+use super::measure::all_quantities;
 use super::units::{Constants, Point};
 
 /// A `pipeline.toml` that cannot be used.
@@ -96,6 +96,9 @@ pub struct CaseSpec {
     pub unset: Vec<String>,
     /// One case per value of a key, named `NAME_SUFFIX`.
     pub vary: Option<Vary>,
+    /// Another case of the study that this one is compared with by a time shift (the
+    /// quantities `time_shift_d`, `time_shift_theta`, `shift_misfit_d`; not with `vary`).
+    pub partner: Option<String>,
 }
 
 /// `vary = { key = "model.friction", values = [1, 10], names = ["cf1", "cf10"] }`.
@@ -218,6 +221,11 @@ pub struct PanelSpec {
     pub times: Option<Vec<f64>>,
     /// Surface panels: the colour range `[min, max]` of the area change.
     pub range: Option<[f64; 2]>,
+    /// Surface panels: the direction towards the viewer (default: 50 degrees above `x`
+    /// towards `y`, the extension study's view) and the direction drawn to the right
+    /// (projected normal to the view; default `z`).
+    pub view: Option<[f64; 3]>,
+    pub view_right: Option<[f64; 3]>,
     /// Fixed axis ranges `[min, max]` (default: fitted to the data), e.g. the same for
     /// every panel of a figure of sections.
     pub x_range: Option<[f64; 2]>,
@@ -471,6 +479,18 @@ impl Pipeline {
             }
         }
         for c in &study.cases {
+            if let Some(p) = &c.partner {
+                let k = key(&format!("cases.{}.partner", c.name));
+                if c.vary.is_some() {
+                    return Err(self.err(k, "a case with `vary` cannot have a partner"));
+                }
+                if !names.contains(p) || p == &c.name {
+                    return Err(self.err(
+                        k,
+                        format!("names {p:?}, which is not another case of the study (its cases: {names:?})"),
+                    ));
+                }
+            }
             if let Some(v) = &c.vary {
                 if v.values.len() != v.names.len() || v.values.is_empty() {
                     return Err(self.err(
@@ -521,13 +541,12 @@ impl Pipeline {
                         format!("refers to case {case:?}, which the study does not have (its cases: {names:?})"),
                     ));
                 }
-                if !QUANTITIES.iter().any(|(n, _)| *n == q) {
+                if !all_quantities().any(|(n, _)| *n == q) {
                     return Err(self.err(
                         format!("{k}.expr"),
                         format!(
                             "refers to quantity {q:?}, which is not measured (allowed: {})",
-                            QUANTITIES
-                                .iter()
+                            all_quantities()
                                 .map(|(n, _)| *n)
                                 .collect::<Vec<_>>()
                                 .join(", ")
@@ -597,7 +616,7 @@ impl Pipeline {
                 }
                 if p.kind == PanelKind::Sweep {
                     for q in [p.x.as_deref().unwrap_or(""), p.y.as_str()] {
-                        if !QUANTITIES.iter().any(|(n, _)| *n == q) {
+                        if !all_quantities().any(|(n, _)| *n == q) {
                             return Err(self.err(
                                 pk.clone(),
                                 format!("sweep axis {q:?} is not a measured quantity"),

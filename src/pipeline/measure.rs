@@ -12,7 +12,8 @@ use super::case::CaseDef;
 use super::expr::Value;
 use super::snapshots::{SampledState, SectionPlane};
 
-/// Every quantity, with its meaning (and unit).
+/// Every quantity, with its meaning (and unit): these and
+/// [`super::shear_quantities::SHEAR_QUANTITIES`] ([`all_quantities`]).
 pub const QUANTITIES: [(&str, &str); 48] = [
     ("regime", "\"tumbling\" | \"tank-treading\" | \"undetermined\" (second half of the run, observe::classify) | \"failed\""),
     ("tumbling", "1 if the regime is tumbling, 0 otherwise"),
@@ -63,6 +64,13 @@ pub const QUANTITIES: [(&str, &str); 48] = [
     ("sliding_cross_t1", "largest |v_BL - v_SC| along the cross section ((x, y) for a = y) at t* = 1"),
     ("area_change_max_last", "largest |A/A_ref - 1| of the elastic layer's local area over the surface at the last snapshot"),
 ];
+
+/// Every quantity a check or a sweep may name, with its meaning.
+pub fn all_quantities() -> impl Iterator<Item = &'static (&'static str, &'static str)> {
+    QUANTITIES
+        .iter()
+        .chain(super::shear_quantities::SHEAR_QUANTITIES.iter())
+}
 
 /// A time series table: column names (units stripped) and rows.
 #[derive(Clone, Debug, Default)]
@@ -130,8 +138,11 @@ impl Table {
 #[derive(Clone, Debug)]
 pub struct CaseData {
     pub summary: serde_json::Value,
-    /// `timeseries.csv` with the derived column `zmax_rel = zmax / zmax(0)`.
+    /// `timeseries.csv` with the derived columns `zmax_rel = zmax / zmax(0)` and
+    /// `theta_ellipsoid_over_pi` ([`super::shear_quantities::add_theta_ellipsoid`]).
     pub series: Table,
+    /// `markers.csv` (empty when the run wrote none).
+    pub markers: Table,
     /// The sampled surface at `t = 0` and at the snapshots (empty when the scene has no
     /// snapshots; [`super::snapshots`]).
     pub states: Vec<SampledState>,
@@ -148,6 +159,11 @@ impl CaseData {
             .map_err(|e| format!("timeseries.csv: {e}"))?;
         let mut series = Table::parse(&t).map_err(|e| format!("timeseries.csv: {e}"))?;
         series.add_relative("zmax", "zmax_rel");
+        super::shear_quantities::add_theta_ellipsoid(&mut series);
+        let markers = match std::fs::read_to_string(run_dir.join("markers.csv")) {
+            Ok(m) => Table::parse(&m).map_err(|e| format!("markers.csv: {e}"))?,
+            Err(_) => Table::default(),
+        };
         let states = if case.resolved.snapshots.is_empty() {
             Vec::new()
         } else {
@@ -156,11 +172,13 @@ impl CaseData {
         Ok(Self {
             summary,
             series,
+            markers,
             states,
         })
     }
 
-    /// Every quantity of [`QUANTITIES`].
+    /// Every quantity of [`all_quantities`] (the pair quantities NaN: `insert_pair` of
+    /// [`super::shear_quantities`] sets them).
     pub fn quantities(&self, case: &CaseDef) -> BTreeMap<&'static str, Value> {
         let s = &self.summary;
         let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
@@ -250,7 +268,8 @@ impl CaseData {
         q.insert("level", Value::Num(case.resolved.shape.level as f64));
         q.insert("membrane_frequency", Value::Num(membrane_frequency));
         self.extension_quantities(case, &mut q);
-        debug_assert_eq!(q.len(), QUANTITIES.len());
+        super::shear_quantities::insert(self, case, &mut q);
+        debug_assert_eq!(q.len(), all_quantities().count());
         q
     }
 }

@@ -20,6 +20,7 @@ pub mod figures;
 pub mod measure;
 pub mod report;
 pub mod shape_figures;
+pub mod shear_quantities;
 pub mod slurm;
 pub mod snapshots;
 pub mod units;
@@ -248,6 +249,14 @@ pub fn load_study(o: &Options, name: &str, cases: Vec<CaseDef>) -> StudyState {
         };
         data.insert(c.name.clone(), d);
         quantities.insert(c.name.clone(), q);
+    }
+    for c in &cases {
+        let (Some(p), Some(Some(d))) = (&c.partner, data.get(&c.name)) else {
+            continue;
+        };
+        if let (Some(Some(pd)), Some(Some(q))) = (data.get(p), quantities.get_mut(&c.name)) {
+            shear_quantities::insert_pair(d, pd, q);
+        }
     }
     StudyState {
         name: name.into(),

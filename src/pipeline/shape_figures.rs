@@ -1,11 +1,13 @@
 //! The panels drawn from a case's surface rather than its time series: plane sections
-//! (the paper's figures 2-4), the sliding speed along them (figure 5) and shaded 3D views
-//! coloured by the local area change (figure 6). Data: [`super::snapshots`].
+//! (the paper's figures 2-4, 10, 11, 13, 14, 17), the sliding speed along them (figure 5)
+//! and shaded 3D views coloured by the local area change (figures 6, 12, 15). Data:
+//! [`super::snapshots`].
 //!
 //! Coordinates are relative to the centroid of the sampled surface, in units of `R`. The
-//! 3D view is an orthographic projection seen from the direction `w = (cos e, sin e, 0)`
-//! (`e` = 50 degrees above the `x` axis towards the discocyte's axis `y`), the stretch
-//! axis `z` to the right; facets facing away are culled, the rest drawn far to near
+//! 3D view is an orthographic projection seen from the direction `w` (the panel's `view`;
+//! default `(cos e, sin e, 0)`, `e` = 50 degrees above the `x` axis towards the
+//! discocyte's axis `y`), the panel's `view_right` (default the stretch axis `z`, made
+//! normal to `w`) to the right; facets facing away are culled, the rest drawn far to near
 //! (painter's order, exact for a convex surface and for the views drawn here, where no
 //! facet facing the viewer is hidden behind another), shaded by `0.45 + 0.55 |n . w|`.
 
@@ -39,6 +41,9 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
     if !shape_kind {
         if p.plane.is_some() || p.time.is_some() || p.times.is_some() || p.range.is_some() {
             return Err("plane, time, times and range are keys of section, section-field and surface panels only".into());
+        }
+        if p.view.is_some() || p.view_right.is_some() {
+            return Err("view and view_right are keys of surface panels only".into());
         }
         if p.y.is_empty() {
             return Err("a timeseries or sweep panel needs y".into());
@@ -75,7 +80,21 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
             }
         }
     }
+    if p.kind != PanelKind::Surface && (p.view.is_some() || p.view_right.is_some()) {
+        return Err("view and view_right are keys of surface panels only".into());
+    }
     if p.kind == PanelKind::Surface {
+        let w = p.view.map(Point::from).unwrap_or(Point::x());
+        let r = p.view_right.map(Point::from).unwrap_or(Point::z());
+        let usable = w.norm() > 0.0
+            && w.iter().all(|v| v.is_finite())
+            && w.cross(&r).norm() > 1e-6 * w.norm() * r.norm();
+        if !usable {
+            return Err(format!(
+                "view = {:?}, view_right = {:?}: give a nonzero view direction and a right direction not parallel to it",
+                p.view, p.view_right
+            ));
+        }
         match p.range {
             Some([a, b]) if a.is_finite() && b.is_finite() && a < b => {}
             other => return Err(format!("range = {other:?}: give [min, max] with min < max")),
@@ -194,11 +213,15 @@ pub fn section_field_panel(
 /// A projected facet: depth along the viewing direction, corners on the screen, colour.
 type Facet = (f64, Vec<(f64, f64)>, Rgb);
 
-/// Orthographic view basis `(right, up, toward the viewer)` (module documentation).
-fn view_basis() -> (Point, Point, Point) {
+/// Orthographic view basis `(right, up, toward the viewer)` (module documentation):
+/// `w` normalised, `right` made normal to it (Gram-Schmidt), `up = w x right`.
+fn view_basis(view: Option<[f64; 3]>, right: Option<[f64; 3]>) -> (Point, Point, Point) {
     let e = VIEW_ELEVATION_DEG.to_radians();
-    let w = Point::new(e.cos(), e.sin(), 0.0);
-    let r = Point::z();
+    let w = view.map_or(Point::new(e.cos(), e.sin(), 0.0), Point::from);
+    let w = w / w.norm();
+    let r = right.map_or(Point::z(), Point::from);
+    let r = r - w * r.dot(&w);
+    let r = r / r.norm();
     let up = w.cross(&r);
     (r, up, w)
 }
@@ -234,7 +257,7 @@ pub fn surface_panel(
         .iter()
         .map(|q| q.x)
         .collect();
-    let (r, up, w) = view_basis();
+    let (r, up, w) = view_basis(p.view, p.view_right);
     let c = geo.points.iter().sum::<Point>() / geo.points.len() as f64;
     let mut facets: Vec<Facet> = geo
         .triangles

@@ -12,6 +12,7 @@ use std::path::Path;
 
 use crate::io::snapshot::{read_json, NodalSnapshot};
 use crate::mesh::Point;
+use crate::observe::convexity::{concavity, Concavity};
 use crate::observe::section::{dimple_depth, plane_section, Plane, SectionLoop};
 use crate::sample::sample;
 use crate::scene::Resolved;
@@ -131,6 +132,20 @@ impl SampledState {
             }
             _ => f64::NAN,
         }
+    }
+
+    /// The concavities ([`crate::observe::convexity`]) of the section by `plane` through
+    /// the centroid (its first loop; `None` if it misses the surface).
+    pub fn concavity(&self, plane: SectionPlane) -> Option<Concavity> {
+        let (u, v, _) = plane.axes();
+        let loops = self.section(plane).ok()?;
+        let pts: Vec<[f64; 2]> = loops
+            .first()?
+            .points
+            .iter()
+            .map(|p| [p[u] - self.centre[u], p[v] - self.centre[v]])
+            .collect();
+        concavity(&pts)
     }
 
     /// Largest `|A/A_ref - 1|` over the surface.

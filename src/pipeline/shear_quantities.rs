@@ -1,0 +1,285 @@
+//! The quantities of the shear-flow studies beyond the regime classification (tank-treading
+//! point, reference shapes): the swinging of the inertia ellipsoid, the oscillation of D,
+//! the concavities of the sections, the markers' excursions, and the time shift between
+//! two runs of different initial orientation (paper section 4.2).
+//!
+//! `theta_ellipsoid_over_pi`: theta of the symmetry axis (the paper's angle) is undefined
+//! for a start with the axis along the vorticity (its projection on the shear plane is
+//! zero, inventory section 7 item 13). Both starts are therefore compared by the angle of
+//! the inertia ellipsoid: the shear-plane direction perpendicular to the long principal
+//! axis, measured from the gradient direction `y` towards `x` like theta, i.e. minus the
+//! long axis's inclination to `x`. For a discocyte tank-treading with its axis in the shear
+//! plane and its long axis perpendicular to it, the two angles are equal (the transition
+//! runs: theta/pi = -0.116 against this -0.116). At `t = 0` of the vorticity start the long
+//! axis is not defined (the disc is round in the shear plane): the first samples are noise
+//! until the flow elongates the cell. The angle is kept in `[-1/2, 1/2)` (not continued
+//! through wraps), which holds a tank-treading cell.
+
+use std::collections::BTreeMap;
+
+use super::case::CaseDef;
+use super::expr::Value;
+use super::measure::{CaseData, Table};
+use super::snapshots::{at_time, SectionPlane};
+use crate::observe::signal::{best_shift, crossing_frequency, skewness};
+
+/// Pockets of a section smaller than this fraction of its hull are not concavities: the
+/// sampled convex section has pockets below 1e-5 (observe::convexity tests), a discocyte's
+/// dimple ~0.1.
+pub const CONCAVITY_THRESHOLD: f64 = 1e-3;
+
+/// The quantities of this module with their meaning (part of `measure::QUANTITIES`).
+pub const SHEAR_QUANTITIES: [(&str, &str); 19] = [
+    ("theta_e_mean", "mean of theta_ellipsoid/pi over the second half (theta of the inertia ellipsoid: the shear-plane direction perpendicular to its long axis, from y towards x; src/pipeline/shear_quantities.rs)"),
+    ("theta_e_amplitude", "half the peak-to-peak range of theta_ellipsoid/pi over the second half (the swinging amplitude)"),
+    ("swing_frequency", "frequency of theta_ellipsoid from its upward crossings of the mean over the second half (cycles per t*; NaN with fewer than two)"),
+    ("d_frequency", "frequency of D from its upward crossings of the mean over the second half (cycles per t*)"),
+    ("d_skewness", "skewness of D over the second half (0 for a waveform symmetric about its mean)"),
+    ("t_settle", "the last time (t*) at which D or theta_ellipsoid/pi lies outside its second-half range widened by 10 % of that range (+1e-3): the length of the transient"),
+    ("concavity_yz_t11", "largest concave pocket of the (y, z) section through the centroid at t* = 11, relative to its convex hull (observe::convexity; below 1e-3 is convex)"),
+    ("concavity_xy_t11", "the same for the (x, y) section at t* = 11"),
+    ("xy_concave_fraction", "fraction of the snapshots of the second half whose (x, y) section has a concave pocket of at least 1e-3 of its hull (the S shape)"),
+    ("xy_concavity_min_late", "smallest over the snapshots of the second half of the largest pocket of the (x, y) section"),
+    ("xy_concavity_max_late", "largest over the snapshots of the second half of the largest pocket of the (x, y) section"),
+    ("dimple_marker_y_range", "peak-to-peak y (R) over the second half of the cytoskeleton marker started at a dimple centre (the control vertex nearest the discocyte's axis)"),
+    ("rim_marker_y_range", "peak-to-peak y (R) over the second half of the cytoskeleton marker started on the rim at +x"),
+    ("time_shift_d", "the shift dt (t*) with D(t + dt) ~ D_partner(t) over the partner's second half, searched within half the partner's D period either way (NaN without a partner case)"),
+    ("time_shift_theta", "the same for theta_ellipsoid/pi"),
+    ("shift_misfit_d", "root-mean-square of D(t + dt) - D_partner(t) at the best shift over the partner's D half-range"),
+    ("tt_frequency", "tank-treading frequency of the membrane (turns per t*, positive in the sense of the vorticity): the mean rotation frequency about the centroid over the second half of the two shear-plane markers started at +x and +y (the bilayer's tracers; the capsule: its mesh vertices)"),
+    ("tt_frequency_hz", "tt_frequency in physical units (1/s): tt_frequency / t_ref, t_ref = eta_ext R / mu_s"),
+    ("shear_rate_per_s", "the shear (or extension) rate of the case's point (1/s)"),
+];
+
+/// Appends the column `theta_ellipsoid_over_pi = -inclination_over_pi`, in `[-1/2, 1/2)`
+/// like the inclination (not continued through its wraps: the first sample of a vorticity
+/// start is noise, and a continuation from it would offset the whole run by a turn; a
+/// tank-treading cell stays well inside the range). Nothing if the column is absent.
+pub fn add_theta_ellipsoid(series: &mut Table) {
+    let Some(k) = series
+        .columns
+        .iter()
+        .position(|c| c == "inclination_over_pi")
+    else {
+        return;
+    };
+    series.columns.push("theta_ellipsoid_over_pi".into());
+    for r in &mut series.rows {
+        let v = -r[k];
+        r.push(if v >= 0.5 { v - 1.0 } else { v });
+    }
+}
+
+fn late_range(t: &[f64], y: &[f64]) -> (f64, f64) {
+    let from = t.last().copied().unwrap_or(0.0) / 2.0;
+    t.iter()
+        .zip(y)
+        .filter(|(tt, _)| **tt >= from)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, &v)| {
+            (a.min(v), b.max(v))
+        })
+}
+
+/// The last time at which `y` leaves its second-half range widened by 10 % (+1e-3).
+fn settle_time(t: &[f64], y: &[f64]) -> f64 {
+    let (lo, hi) = late_range(t, y);
+    if hi.is_nan() || lo.is_nan() || hi < lo {
+        return f64::NAN;
+    }
+    let m = 0.1 * (hi - lo) + 1e-3;
+    t.iter()
+        .zip(y)
+        .filter(|(_, &v)| v < lo - m || v > hi + m)
+        .map(|(tt, _)| *tt)
+        .fold(0.0, f64::max)
+}
+
+/// Inserts the quantities of [`SHEAR_QUANTITIES`] but the pair ones (NaN here).
+pub fn insert(data: &CaseData, case: &CaseDef, q: &mut BTreeMap<&'static str, Value>) {
+    let col = |n: &str| data.series.column(n).unwrap_or_default();
+    let (t, d, th) = (col("t"), col("D"), col("theta_ellipsoid_over_pi"));
+    let t_end = t.last().copied().unwrap_or(f64::NAN);
+    let half = t_end / 2.0;
+    let (th_lo, th_hi) = late_range(&t, &th);
+    let finite = |v: f64| if v.is_finite() { v } else { f64::NAN };
+    let mean_late = {
+        let v: Vec<f64> = t
+            .iter()
+            .zip(&th)
+            .filter(|(tt, _)| **tt >= half)
+            .map(|(_, v)| *v)
+            .collect();
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    let num = |n: &'static str, v: f64, q: &mut BTreeMap<&'static str, Value>| {
+        q.insert(n, Value::Num(v));
+    };
+    num("theta_e_mean", mean_late, q);
+    num("theta_e_amplitude", finite(0.5 * (th_hi - th_lo)), q);
+    num("swing_frequency", crossing_frequency(&t, &th, half), q);
+    num("d_frequency", crossing_frequency(&t, &d, half), q);
+    num("d_skewness", skewness(&t, &d, half), q);
+    num("t_settle", settle_time(&t, &d).max(settle_time(&t, &th)), q);
+    let pocket = |tt: f64, plane: SectionPlane| {
+        at_time(&data.states, tt)
+            .and_then(|s| s.concavity(plane))
+            .map_or(f64::NAN, |c| c.largest())
+    };
+    num("concavity_yz_t11", pocket(11.0, SectionPlane::Yz), q);
+    num("concavity_xy_t11", pocket(11.0, SectionPlane::Xy), q);
+    let late: Vec<f64> = data
+        .states
+        .iter()
+        .filter(|s| s.time >= half && s.time > 0.0)
+        .filter_map(|s| s.concavity(SectionPlane::Xy).map(|c| c.largest()))
+        .collect();
+    let (lo, hi) = late
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let concave = late.iter().filter(|&&v| v >= CONCAVITY_THRESHOLD).count();
+    num(
+        "xy_concave_fraction",
+        if late.is_empty() {
+            f64::NAN
+        } else {
+            concave as f64 / late.len() as f64
+        },
+        q,
+    );
+    num("xy_concavity_min_late", finite(lo), q);
+    num("xy_concavity_max_late", finite(hi), q);
+    let marker_y_range = |k: usize| {
+        let y = data.markers.column(&format!("m{k}_y")).unwrap_or_default();
+        let tm = data.markers.column("t").unwrap_or_default();
+        let (lo, hi) = late_range(&tm, &y);
+        finite(hi - lo)
+    };
+    num(
+        "dimple_marker_y_range",
+        marker_y_range(case.resolved.shape.axis.index()),
+        q,
+    );
+    num("rim_marker_y_range", marker_y_range(0), q);
+    let tt = tt_frequency(data, case);
+    num("tt_frequency", tt, q);
+    num("tt_frequency_hz", tt / case.derived.time_unit_s, q);
+    num("shear_rate_per_s", case.derived.rate_per_s, q);
+    for n in ["time_shift_d", "time_shift_theta", "shift_misfit_d"] {
+        num(n, f64::NAN, q);
+    }
+}
+
+/// The membrane's tank-treading frequency (turns per t*): the mean of the rotation
+/// frequencies (summary `marker_frequency`, `observe::rotation_frequency`) of the markers
+/// started at `+x` and `+y`, which lie in the shear plane for a start with the symmetry
+/// axis in it (the `+z` marker sits near the vorticity axis, where a rotation about it is
+/// not defined). The lipid bilayer's: its tracers (`bilayer_marker_frequency`) for the
+/// vesicle and the double layers (the bilayer slides over the cytoskeleton), the mesh's
+/// vertices (`marker_frequency`, material points of its one layer) for the capsule.
+fn tt_frequency(data: &CaseData, case: &CaseDef) -> f64 {
+    let key = if case.resolved.model.kind == crate::model::ModelKind::Capsule {
+        "marker_frequency"
+    } else {
+        "bilayer_marker_frequency"
+    };
+    let f: Vec<f64> = data.summary[key]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .take(2)
+                .map(|v| v.as_f64().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .unwrap_or_default();
+    if f.len() == 2 {
+        0.5 * (f[0] + f[1])
+    } else {
+        f64::NAN
+    }
+}
+
+/// The pair quantities of a case against its `partner` (the run it is compared with):
+/// the shifts of D and theta_ellipsoid over the partner's second half, within half the
+/// partner's D period either way.
+pub fn insert_pair(data: &CaseData, partner: &CaseData, q: &mut BTreeMap<&'static str, Value>) {
+    let cols = |d: &CaseData, n: &str| {
+        (
+            d.series.column("t").unwrap_or_default(),
+            d.series.column(n).unwrap_or_default(),
+        )
+    };
+    let (ta, da) = cols(partner, "D");
+    let (tb, db) = cols(data, "D");
+    let t_end = ta.last().copied().unwrap_or(f64::NAN);
+    let period = 1.0 / crossing_frequency(&ta, &da, t_end / 2.0);
+    let step = ta
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let (mut sd, mut st, mut misfit) = (f64::NAN, f64::NAN, f64::NAN);
+    if period.is_finite() && step.is_finite() && step > 0.0 {
+        let range = (-0.5 * period, 0.5 * period);
+        let window = (t_end / 2.0, t_end);
+        if let Some((s, e)) = best_shift((&ta, &da), (&tb, &db), window, range, step) {
+            let (lo, hi) = late_range(&ta, &da);
+            sd = s;
+            misfit = e / (0.5 * (hi - lo));
+        }
+        let (ta, tha) = cols(partner, "theta_ellipsoid_over_pi");
+        let (tb, thb) = cols(data, "theta_ellipsoid_over_pi");
+        if let Some((s, _)) = best_shift((&ta, &tha), (&tb, &thb), window, range, step) {
+            st = s;
+        }
+    }
+    q.insert("time_shift_d", Value::Num(sd));
+    q.insert("time_shift_theta", Value::Num(st));
+    q.insert("shift_misfit_d", Value::Num(misfit));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The column is minus the inclination in [-1/2, 1/2) (the inclination's +1/2, the
+    /// vorticity start's round disc at t = 0, maps to -1/2).
+    #[test]
+    fn theta_ellipsoid_is_minus_inclination() {
+        let mut t = Table {
+            columns: vec!["t".into(), "inclination_over_pi".into()],
+            rows: vec![
+                vec![0.0, -0.5],
+                vec![1.0, 0.45],
+                vec![2.0, -0.45],
+                vec![3.0, 0.5],
+            ],
+        };
+        add_theta_ellipsoid(&mut t);
+        let c = t.column("theta_ellipsoid_over_pi").unwrap();
+        let want = [-0.5, -0.45, 0.45, -0.5];
+        for (a, b) in c.iter().zip(want) {
+            assert!((a - b).abs() < 1e-12, "{c:?}");
+        }
+    }
+
+    /// The transient of a decaying start into a steady oscillation ends where the signal
+    /// stays inside its late band.
+    #[test]
+    fn settle_time_of_a_decaying_transient() {
+        let t: Vec<f64> = (0..=4000).map(|k| k as f64 * 0.01).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&s| 0.1 * (s).sin() + 2.0 * (-s).exp())
+            .collect();
+        // Band [-0.1, 0.1] widened by 0.021: 2 exp(-t) + 0.1 sin t < 0.121 near t ~ 2.9.
+        let ts = settle_time(&t, &y);
+        assert!(ts > 2.0 && ts < 3.5, "{ts}");
+        let flat = vec![0.3; t.len()];
+        assert_eq!(settle_time(&t, &flat), 0.0);
+    }
+}
