@@ -1,9 +1,11 @@
 //! Evaluating the paper's conclusions on the measured quantities.
 //!
 //! A check's verdict is `holds` (its expression is true), `differs` (false) or
-//! `not-evaluated` (a case it needs is missing or failed to produce the quantity: a NaN,
-//! a missing value, a failed run or an `undetermined` regime, i.e. a run too short to
-//! classify, makes no verdict). A check that is not meaningful at the profile is
+//! `not-evaluated`: a case it needs is missing from the cache, or the expression is
+//! `unknown` because a quantity it needs has no value (a NaN, a failed run, an
+//! `undetermined` regime, i.e. a run too short to classify) and the known parts do not
+//! decide it (Kleene's logic, [`super::expr`]: one false conjunct makes a conjunction
+//! false whatever the unknown ones are). A check that is not meaningful at the profile is
 //! `skipped`. A check passes when its verdict equals its expectation; `rbcflow run` and
 //! `rbcflow check` exit with 1 when a check expected to hold does not. A check expected
 //! to differ that now holds is reported as such (exit 0): its expectation should be
@@ -93,14 +95,17 @@ pub fn evaluate(
             _ => Err(format!("case {case} is not in the cache")),
         }
     };
+    // No number, a failed run, or a run too short to classify: unknown.
+    let undetermined = |v: &Value| {
+        matches!(v, Value::Num(x) if x.is_nan())
+            || matches!(v, Value::Str(s) if s == "failed" || s == "undetermined")
+    };
+    let mut unknown = Vec::new();
     for r in expr.refs() {
         match lookup(&r) {
             Ok(v) => {
-                // No number, a failed run, or a run too short to classify: no verdict.
-                let none = matches!(&v, Value::Num(x) if x.is_nan())
-                    || matches!(&v, Value::Str(s) if s == "failed" || s == "undetermined");
-                if none {
-                    missing.push(format!("{r} = {v}"));
+                if undetermined(&v) {
+                    unknown.push(format!("{r} = {v}"));
                 }
                 row.measured.insert(r, v.to_string());
             }
@@ -115,9 +120,17 @@ pub fn evaluate(
         row.note = Some(format!("no verdict: {}", missing.join("; ")));
         return row;
     }
-    match expr.eval(&lookup) {
+    let tri = |r: &str| -> Result<Value, String> {
+        let v = lookup(r)?;
+        Ok(if undetermined(&v) { Value::Unknown } else { v })
+    };
+    match expr.eval(&tri) {
         Ok(Value::Bool(true)) => row.verdict = "holds".into(),
         Ok(Value::Bool(false)) => row.verdict = "differs".into(),
+        Ok(Value::Unknown) => {
+            row.verdict = "not-evaluated".into();
+            row.note = Some(format!("no verdict: {}", unknown.join("; ")));
+        }
         Ok(other) => {
             row.verdict = "not-evaluated".into();
             row.note = Some(format!("the expression gives {other}, not true or false"));
@@ -215,6 +228,22 @@ mod tests {
         );
         assert_eq!(nan.verdict, "not-evaluated");
         assert!(nan.fails());
+        // A false conjunct decides whatever the NaN is; a true one does not.
+        let decided = evaluate(
+            "s",
+            "ci",
+            &spec("a.frequency < 1 and a.regime == \"tank-treading\"", Expectation::Holds),
+            &qs(f64::NAN),
+        );
+        assert_eq!(decided.verdict, "differs");
+        let open = evaluate(
+            "s",
+            "ci",
+            &spec("a.frequency < 1 and a.regime == \"tumbling\"", Expectation::Holds),
+            &qs(f64::NAN),
+        );
+        assert_eq!(open.verdict, "not-evaluated");
+        assert!(open.note.unwrap().contains("a.frequency = NaN"));
         let gone = evaluate(
             "s",
             "ci",

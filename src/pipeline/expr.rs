@@ -11,8 +11,13 @@
 //! ```
 //!
 //! A chained comparison `a > b > c` means `a > b and b > c` (the order checks of the
-//! paper). Values are numbers, strings (a regime) or booleans. A comparison involving a
-//! NaN is false; an expression whose value is not a boolean is an error. Every reference
+//! paper). Values are numbers, strings (a regime), booleans, or `unknown`: the truth value
+//! of a comparison involving a NaN or an `unknown` operand (the check layer gives
+//! `unknown` for a run without a verdict). The logic is Kleene's: `false and unknown` is
+//! false, `true or unknown` true, `not unknown` and every other combination with
+//! `unknown` unknown; arithmetic and functions of `unknown` are `unknown`. So a conjunct
+//! that is false decides a conjunction whatever the others are. An expression whose value
+//! is not a boolean is an error. Every reference
 //! is collected ([`Expr::refs`]) so that the report lists the measured numbers a verdict
 //! rests on, and so that a check naming an unknown case is rejected when the pipeline is
 //! read.
@@ -25,6 +30,8 @@ pub enum Value {
     Num(f64),
     Str(String),
     Bool(bool),
+    /// An undetermined truth value or operand (module documentation).
+    Unknown,
 }
 
 impl fmt::Display for Value {
@@ -33,6 +40,7 @@ impl fmt::Display for Value {
             Value::Num(v) => write!(f, "{}", format_number(*v)),
             Value::Str(s) => write!(f, "\"{s}\""),
             Value::Bool(b) => write!(f, "{b}"),
+            Value::Unknown => write!(f, "unknown"),
         }
     }
 }
@@ -355,47 +363,61 @@ impl Expr {
 
     /// Evaluates with `lookup` resolving references.
     pub fn eval(&self, lookup: &dyn Fn(&str) -> Result<Value, String>) -> Result<Value, String> {
-        let num = |e: &Expr| -> Result<f64, String> {
+        // A number, or None for an unknown operand.
+        let num = |e: &Expr| -> Result<Option<f64>, String> {
             match e.eval(lookup)? {
-                Value::Num(v) => Ok(v),
+                Value::Num(v) => Ok(Some(v)),
+                Value::Unknown => Ok(None),
                 other => Err(format!("{other} is not a number")),
             }
         };
-        let boolean = |e: &Expr| -> Result<bool, String> {
+        // A truth value, None for unknown.
+        let truth = |e: &Expr| -> Result<Option<bool>, String> {
             match e.eval(lookup)? {
-                Value::Bool(b) => Ok(b),
+                Value::Bool(b) => Ok(Some(b)),
+                Value::Unknown => Ok(None),
                 other => Err(format!("{other} is not true or false")),
             }
         };
+        let of = |t: Option<bool>| t.map_or(Value::Unknown, Value::Bool);
         Ok(match self {
             Expr::Num(v) => Value::Num(*v),
             Expr::Str(s) => Value::Str(s.clone()),
             Expr::Ref(r) => lookup(r)?,
-            Expr::Neg(e) => Value::Num(-num(e)?),
-            Expr::Not(e) => Value::Bool(!boolean(e)?),
-            Expr::And(a, b) => Value::Bool(boolean(a)? & boolean(b)?),
-            Expr::Or(a, b) => Value::Bool(boolean(a)? | boolean(b)?),
-            Expr::Arith(op, a, b) => {
-                let (x, y) = (num(a)?, num(b)?);
-                Value::Num(match op {
+            Expr::Neg(e) => num(e)?.map_or(Value::Unknown, |v| Value::Num(-v)),
+            Expr::Not(e) => of(truth(e)?.map(|b| !b)),
+            Expr::And(a, b) => of(kleene_and(truth(a)?, truth(b)?)),
+            Expr::Or(a, b) => of(kleene_and(truth(a)?.map(|x| !x), truth(b)?.map(|x| !x))
+                .map(|x| !x)),
+            Expr::Arith(op, a, b) => match (num(a)?, num(b)?) {
+                (Some(x), Some(y)) => Value::Num(match op {
                     '+' => x + y,
                     '-' => x - y,
                     '*' => x * y,
                     _ => x / y,
-                })
-            }
+                }),
+                _ => Value::Unknown,
+            },
             Expr::Chain(first, rest) => {
                 let mut left = first.eval(lookup)?;
-                let mut all = true;
+                let mut all = Some(true);
                 for (op, e) in rest {
                     let right = e.eval(lookup)?;
-                    all &= compare(*op, &left, &right)?;
+                    all = kleene_and(all, compare(*op, &left, &right)?);
                     left = right;
                 }
-                Value::Bool(all)
+                of(all)
             }
             Expr::Call(f, args) => {
-                let v: Vec<f64> = args.iter().map(num).collect::<Result<_, _>>()?;
+                let v: Option<Vec<f64>> = args
+                    .iter()
+                    .map(num)
+                    .collect::<Result<Vec<_>, _>>()?
+                    .into_iter()
+                    .collect();
+                let Some(v) = v else {
+                    return Ok(Value::Unknown);
+                };
                 let one = || -> Result<f64, String> {
                     match v.as_slice() {
                         [x] => Ok(*x),
@@ -417,25 +439,37 @@ impl Expr {
     }
 }
 
-fn compare(op: Cmp, a: &Value, b: &Value) -> Result<bool, String> {
+/// Kleene's conjunction: false if either is false, true if both are true, else unknown.
+fn kleene_and(a: Option<bool>, b: Option<bool>) -> Option<bool> {
     match (a, b) {
-        (Value::Num(x), Value::Num(y)) => Ok(match op {
+        (Some(false), _) | (_, Some(false)) => Some(false),
+        (Some(true), Some(true)) => Some(true),
+        _ => None,
+    }
+}
+
+/// A comparison; `None` (unknown) when an operand is NaN or unknown.
+fn compare(op: Cmp, a: &Value, b: &Value) -> Result<Option<bool>, String> {
+    match (a, b) {
+        (Value::Unknown, _) | (_, Value::Unknown) => Ok(None),
+        (Value::Num(x), Value::Num(y)) if x.is_nan() || y.is_nan() => Ok(None),
+        (Value::Num(x), Value::Num(y)) => Ok(Some(match op {
             Cmp::Lt => x < y,
             Cmp::Le => x <= y,
             Cmp::Gt => x > y,
             Cmp::Ge => x >= y,
             Cmp::Eq => x == y,
             Cmp::Ne => x != y,
-        }),
+        })),
         (Value::Str(x), Value::Str(y)) => match op {
-            Cmp::Eq => Ok(x == y),
-            Cmp::Ne => Ok(x != y),
+            Cmp::Eq => Ok(Some(x == y)),
+            Cmp::Ne => Ok(Some(x != y)),
             _ => Err(format!(
                 "strings {a} and {b} can only be compared with == or !="
             )),
         },
         (Value::Bool(x), Value::Bool(y)) if matches!(op, Cmp::Eq | Cmp::Ne) => {
-            Ok((x == y) == (op == Cmp::Eq))
+            Ok(Some((x == y) == (op == Cmp::Eq)))
         }
         _ => Err(format!("cannot compare {a} with {b}")),
     }
@@ -483,10 +517,22 @@ mod tests {
         assert!(eval("c.regime < \"x\"").is_err());
     }
 
+    /// Kleene's logic: a NaN makes a comparison unknown, a false conjunct (a true
+    /// disjunct) decides, everything else with an unknown stays unknown.
     #[test]
-    fn nan_makes_comparisons_false_and_min_nan() {
-        assert_eq!(eval("x.nan < 1 or x.nan >= 1").unwrap(), Value::Bool(false));
-        assert_eq!(eval("min(x.nan, 1) < 2").unwrap(), Value::Bool(false));
+    fn nan_makes_comparisons_unknown_and_a_false_conjunct_decides() {
+        let u = Value::Unknown;
+        assert_eq!(eval("x.nan < 1 or x.nan >= 1").unwrap(), u);
+        assert_eq!(eval("min(x.nan, 1) < 2").unwrap(), u);
+        assert_eq!(eval("x.nan < 1 and c.f < 0").unwrap(), Value::Bool(false));
+        assert_eq!(eval("c.f < 0 and x.nan < 1").unwrap(), Value::Bool(false));
+        assert_eq!(eval("x.nan < 1 and c.f > 0").unwrap(), u);
+        assert_eq!(eval("x.nan < 1 or c.f > 0").unwrap(), Value::Bool(true));
+        assert_eq!(eval("x.nan < 1 or c.f < 0").unwrap(), u);
+        assert_eq!(eval("not x.nan < 1").unwrap(), u);
+        assert_eq!(eval("c.f > x.nan > 0").unwrap(), u);
+        assert_eq!(eval("c.f > v.f > vc.f > x.nan").unwrap(), Value::Bool(false));
+        assert_eq!(eval("-(x.nan) < 1").unwrap(), u);
     }
 
     #[test]
