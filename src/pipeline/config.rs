@@ -78,6 +78,21 @@ pub struct Study {
     pub figures: Vec<FigureSpec>,
     #[serde(default)]
     pub checks: Vec<CheckSpec>,
+    #[serde(default)]
+    pub fits: Vec<FitSpec>,
+}
+
+/// `[[studies.NAME.fits]]`: a power law `y = a x^b` of two quantities across the cases
+/// matching `cases` ([`super::fits`]); checks refer to `NAME.exponent` etc.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FitSpec {
+    /// An identifier, not a case name.
+    pub name: String,
+    /// A case name prefix followed by `*`, or a case name.
+    pub cases: String,
+    pub x: String,
+    pub y: String,
 }
 
 /// `[[studies.NAME.cases]]`: one run, or a family of runs with `vary`.
@@ -226,6 +241,10 @@ pub struct PanelSpec {
     /// (projected normal to the view; default `z`).
     pub view: Option<[f64; 3]>,
     pub view_right: Option<[f64; 3]>,
+    /// Sweep panels: reference lines `y ~ x^s` for these slopes, through the geometric
+    /// centre of the panel's points (e.g. `[1.0]` on a log-log panel).
+    #[serde(default)]
+    pub slope_lines: Vec<f64>,
     /// Fixed axis ranges `[min, max]` (default: fitted to the data), e.g. the same for
     /// every panel of a figure of sections.
     pub x_range: Option<[f64; 2]>,
@@ -243,6 +262,9 @@ pub struct SeriesSpec {
     pub mark: Option<String>,
     /// Timeseries: this series' column instead of the panel's `y` (e.g. a part of it).
     pub y: Option<String>,
+    /// Sweep panels: `"power-law"` also draws the least-squares power law through the
+    /// series' points (dashed), its exponent and 95 % interval in the legend.
+    pub fit: Option<String>,
 }
 
 /// A vertical reference line: at `x`, or at the study point's derived `friction`.
@@ -516,6 +538,31 @@ impl Pipeline {
                 }
             }
         }
+        for f in &study.fits {
+            let k = key(&format!("fits.{}", f.name));
+            if !is_identifier(&f.name) || names.contains(&f.name) {
+                return Err(self.err(
+                    k,
+                    format!("fit name {:?} must be an identifier that is not a case name", f.name),
+                ));
+            }
+            let n = super::case::match_cases(&names, &f.cases).len();
+            if n < 3 {
+                return Err(self.err(
+                    format!("{k}.cases"),
+                    format!("{:?} matches {n} case(s); a fit needs at least 3", f.cases),
+                ));
+            }
+            for q in [&f.x, &f.y] {
+                if !all_quantities().any(|(m, _)| m == q) {
+                    return Err(self.err(
+                        k.clone(),
+                        format!("{q:?} is not a measured quantity"),
+                    ));
+                }
+            }
+        }
+        let fit_names: Vec<&String> = study.fits.iter().map(|f| &f.name).collect();
         let mut ids: Vec<&str> = Vec::new();
         for c in &study.checks {
             let k = key(&format!("checks.{}", c.id));
@@ -535,6 +582,22 @@ impl Pipeline {
                     continue;
                 }
                 let (case, q) = r.split_once('.').expect("a reference has one dot");
+                if fit_names.iter().any(|n| *n == case) {
+                    if !super::fits::FIT_QUANTITIES.iter().any(|(n, _)| *n == q) {
+                        return Err(self.err(
+                            format!("{k}.expr"),
+                            format!(
+                                "refers to {q:?} of fit {case:?} (allowed: {})",
+                                super::fits::FIT_QUANTITIES
+                                    .iter()
+                                    .map(|(n, _)| *n)
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            ),
+                        ));
+                    }
+                    continue;
+                }
                 if !names.iter().any(|n| n == case) {
                     return Err(self.err(
                         format!("{k}.expr"),
@@ -610,6 +673,22 @@ impl Pipeline {
                             ));
                         }
                     }
+                    if let Some(f) = &s.fit {
+                        if f != "power-law" || p.kind != PanelKind::Sweep {
+                            return Err(self.err(
+                                format!("{pk}.series.fit"),
+                                format!("{f:?}: a sweep panel's series may have fit = \"power-law\""),
+                            ));
+                        }
+                    }
+                }
+                if !p.slope_lines.is_empty()
+                    && (p.kind != PanelKind::Sweep || p.slope_lines.iter().any(|v| !v.is_finite()))
+                {
+                    return Err(self.err(
+                        format!("{pk}.slope_lines"),
+                        format!("{:?}: finite slopes, on sweep panels only", p.slope_lines),
+                    ));
                 }
                 if let Err(m) = super::shape_figures::check_panel(p, &names) {
                     return Err(self.err(pk.clone(), m));

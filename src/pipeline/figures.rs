@@ -173,6 +173,7 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
         PanelKind::Surface => return super::shape_figures::surface_panel(p, all_names, d, panel),
         _ => {}
     }
+    let mut sweep_points: Vec<(f64, f64)> = Vec::new();
     for s in &p.series {
         let names = match_cases(all_names, &s.cases);
         let default_mark = match (p.kind, p.jeffery) {
@@ -229,8 +230,19 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
                         .trim_end_matches('_')
                         .to_string()
                 });
+                if s.fit.as_deref() == Some("power-law") {
+                    if let Some(line) = power_law_series(&pts, color, &label) {
+                        panel = panel.series(line);
+                    }
+                }
+                sweep_points.extend(pts.iter().copied());
                 panel = panel.series(Series::new(mark, color, pts).label(label));
             }
+        }
+    }
+    for &slope in &p.slope_lines {
+        if let Some(line) = slope_line(&sweep_points, slope) {
+            panel = panel.series(line);
         }
     }
     for r in &p.ref_lines {
@@ -238,6 +250,51 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
         panel = panel.ref_line(RefLine::vertical(at, colors::GREY).label(r.label.clone()));
     }
     Ok(panel)
+}
+
+/// The points with finite positive coordinates (what a log-log line can go through).
+fn positive(pts: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    pts.iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0)
+        .collect()
+}
+
+/// The least-squares power law through `pts` over their x range, dashed, with the exponent
+/// and its 95 % interval (`observe::fit::power_law`); `None` when it cannot be fitted.
+fn power_law_series(pts: &[(f64, f64)], color: Rgb, label: &str) -> Option<Series> {
+    let p = positive(pts);
+    let (x, y): (Vec<f64>, Vec<f64>) = p.iter().copied().unzip();
+    let f = crate::observe::fit::power_law(&x, &y).ok()?;
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let n = 50;
+    let line = (0..=n).map(|k| {
+        let xx = lo * (hi / lo).powf(k as f64 / n as f64);
+        (xx, f.a * xx.powf(f.b))
+    });
+    Some(Series::new(Mark::Dashed, color, line).label(format!(
+        "{label}: fit exponent {:.3} [{:.3}, {:.3}]",
+        f.b, f.b_ci95.0, f.b_ci95.1
+    )))
+}
+
+/// `y = y_c (x / x_c)^slope` through the geometric centre `(x_c, y_c)` of `pts`, over their
+/// x range, grey.
+fn slope_line(pts: &[(f64, f64)], slope: f64) -> Option<Series> {
+    let p = positive(pts);
+    if p.is_empty() {
+        return None;
+    }
+    let n = p.len() as f64;
+    let xc = (p.iter().map(|q| q.0.ln()).sum::<f64>() / n).exp();
+    let yc = (p.iter().map(|q| q.1.ln()).sum::<f64>() / n).exp();
+    let (lo, hi) = p
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| (a.min(q.0), b.max(q.0)));
+    let line = [lo, hi].map(|x| (x, yc * (x / xc).powf(slope)));
+    Some(Series::new(Mark::Line, colors::GREY, line).label(format!("slope {slope}")))
 }
 
 /// Jeffery's orbit with `r` fitted to the case's tumbling frequency, in phase with the

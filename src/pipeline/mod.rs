@@ -17,6 +17,7 @@ pub mod checks;
 pub mod config;
 pub mod expr;
 pub mod figures;
+pub mod fits;
 pub mod measure;
 pub mod report;
 pub mod shape_figures;
@@ -223,8 +224,14 @@ pub fn fmt_duration(s: f64) -> String {
 }
 
 /// Loads the state of a study from the cache (a corrupt entry is reported and treated as
-/// missing).
-pub fn load_study(o: &Options, name: &str, cases: Vec<CaseDef>) -> StudyState {
+/// missing), with its pair quantities (`partner`) and its fits, whose quantities are
+/// entries of `quantities` under the fit's name.
+pub fn load_study(
+    o: &Options,
+    name: &str,
+    cases: Vec<CaseDef>,
+    fit_specs: &[config::FitSpec],
+) -> StudyState {
     let mut data = BTreeMap::new();
     let mut quantities = BTreeMap::new();
     let mut manifests = BTreeMap::new();
@@ -257,6 +264,20 @@ pub fn load_study(o: &Options, name: &str, cases: Vec<CaseDef>) -> StudyState {
         if let (Some(Some(pd)), Some(Some(q))) = (data.get(p), quantities.get_mut(&c.name)) {
             shear_quantities::insert_pair(d, pd, q);
         }
+    }
+    let names: Vec<String> = cases.iter().map(|c| c.name.clone()).collect();
+    for f in fit_specs {
+        let outcome = fits::evaluate(f, &names, &quantities);
+        if let Some(left) = outcome.as_ref().filter(|o| !o.left_out.is_empty()) {
+            eprintln!(
+                "note: {name}/{}: left out of the fit (no finite positive {} or {}): {}",
+                f.name,
+                f.x,
+                f.y,
+                left.left_out.join(", ")
+            );
+        }
+        quantities.insert(f.name.clone(), outcome.map(|o| o.quantities));
     }
     StudyState {
         name: name.into(),
@@ -533,7 +554,7 @@ fn evaluate_all(
     let mut figs = Vec::new();
     let mut states = Vec::new();
     for (name, cases) in studies {
-        let st = load_study(o, &name, cases);
+        let st = load_study(o, &name, cases, &p.file.studies[&name].fits);
         let (r, f) = finish_study(p, o, &st, draw);
         rows.extend(r);
         figs.extend(f);
