@@ -232,14 +232,20 @@ mod tests {
         let decided = evaluate(
             "s",
             "ci",
-            &spec("a.frequency < 1 and a.regime == \"tank-treading\"", Expectation::Holds),
+            &spec(
+                "a.frequency < 1 and a.regime == \"tank-treading\"",
+                Expectation::Holds,
+            ),
             &qs(f64::NAN),
         );
         assert_eq!(decided.verdict, "differs");
         let open = evaluate(
             "s",
             "ci",
-            &spec("a.frequency < 1 and a.regime == \"tumbling\"", Expectation::Holds),
+            &spec(
+                "a.frequency < 1 and a.regime == \"tumbling\"",
+                Expectation::Holds,
+            ),
             &qs(f64::NAN),
         );
         assert_eq!(open.verdict, "not-evaluated");

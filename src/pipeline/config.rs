@@ -462,7 +462,12 @@ impl Pipeline {
             // Resolving every case checks every override path and value at this profile.
             for s in self.studies_for(pname, &[])? {
                 let cases = super::case::resolve_study(self, pname, &s)?;
-                let names: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
+                // A fit's name stands for its cases (a profile may run fewer of them).
+                let names: Vec<&str> = cases
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .chain(f.studies[&s].fits.iter().map(|x| x.name.as_str()))
+                    .collect();
                 for check in &f.studies[&s].checks {
                     if !check.profiles.contains(pname) {
                         continue;
@@ -543,7 +548,10 @@ impl Pipeline {
             if !is_identifier(&f.name) || names.contains(&f.name) {
                 return Err(self.err(
                     k,
-                    format!("fit name {:?} must be an identifier that is not a case name", f.name),
+                    format!(
+                        "fit name {:?} must be an identifier that is not a case name",
+                        f.name
+                    ),
                 ));
             }
             let n = super::case::match_cases(&names, &f.cases).len();
@@ -555,10 +563,7 @@ impl Pipeline {
             }
             for q in [&f.x, &f.y] {
                 if !all_quantities().any(|(m, _)| m == q) {
-                    return Err(self.err(
-                        k.clone(),
-                        format!("{q:?} is not a measured quantity"),
-                    ));
+                    return Err(self.err(k.clone(), format!("{q:?} is not a measured quantity")));
                 }
             }
         }
@@ -677,7 +682,9 @@ impl Pipeline {
                         if f != "power-law" || p.kind != PanelKind::Sweep {
                             return Err(self.err(
                                 format!("{pk}.series.fit"),
-                                format!("{f:?}: a sweep panel's series may have fit = \"power-law\""),
+                                format!(
+                                    "{f:?}: a sweep panel's series may have fit = \"power-law\""
+                                ),
                             ));
                         }
                     }

@@ -387,8 +387,9 @@ impl Expr {
             Expr::Neg(e) => num(e)?.map_or(Value::Unknown, |v| Value::Num(-v)),
             Expr::Not(e) => of(truth(e)?.map(|b| !b)),
             Expr::And(a, b) => of(kleene_and(truth(a)?, truth(b)?)),
-            Expr::Or(a, b) => of(kleene_and(truth(a)?.map(|x| !x), truth(b)?.map(|x| !x))
-                .map(|x| !x)),
+            Expr::Or(a, b) => {
+                of(kleene_and(truth(a)?.map(|x| !x), truth(b)?.map(|x| !x)).map(|x| !x))
+            }
             Expr::Arith(op, a, b) => match (num(a)?, num(b)?) {
                 (Some(x), Some(y)) => Value::Num(match op {
                     '+' => x + y,
@@ -531,7 +532,10 @@ mod tests {
         assert_eq!(eval("x.nan < 1 or c.f < 0").unwrap(), u);
         assert_eq!(eval("not x.nan < 1").unwrap(), u);
         assert_eq!(eval("c.f > x.nan > 0").unwrap(), u);
-        assert_eq!(eval("c.f > v.f > vc.f > x.nan").unwrap(), Value::Bool(false));
+        assert_eq!(
+            eval("c.f > v.f > vc.f > x.nan").unwrap(),
+            Value::Bool(false)
+        );
         assert_eq!(eval("-(x.nan) < 1").unwrap(), u);
     }
 

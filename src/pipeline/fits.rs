@@ -19,10 +19,19 @@ use crate::observe::fit::power_law;
 /// The quantities of a fit, with their meaning.
 pub const FIT_QUANTITIES: [(&str, &str); 6] = [
     ("exponent", "the fitted exponent b of y = a x^b"),
-    ("exponent_lo", "lower end of the 95 % confidence interval of b (Student's t, n - 2 degrees of freedom)"),
+    (
+        "exponent_lo",
+        "lower end of the 95 % confidence interval of b (Student's t, n - 2 degrees of freedom)",
+    ),
     ("exponent_hi", "upper end of that interval"),
-    ("prefactor", "the fitted a (in the units of y over those of x^b)"),
-    ("r_squared", "coefficient of determination of the log-log fit"),
+    (
+        "prefactor",
+        "the fitted a (in the units of y over those of x^b)",
+    ),
+    (
+        "r_squared",
+        "coefficient of determination of the log-log fit",
+    ),
     ("points", "the number of cases fitted"),
 ];
 
@@ -95,7 +104,9 @@ mod tests {
     #[test]
     fn power_law_over_matched_cases() {
         let mut qs = BTreeMap::new();
-        let names: Vec<String> = ["c_1", "c_2", "c_3", "c_4", "other"].map(String::from).into();
+        let names: Vec<String> = ["c_1", "c_2", "c_3", "c_4", "other"]
+            .map(String::from)
+            .into();
         for (n, x) in [("c_1", 5.0), ("c_2", 10.0), ("c_3", 40.0)] {
             qs.insert(n.to_string(), q(x, 0.3 * f64::powf(x, 0.92)));
         }
