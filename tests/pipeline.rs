@@ -344,3 +344,50 @@ fn the_project_pipeline_is_valid() {
         }
     }
 }
+
+/// The README's table of checks is the pipeline's (scripts/check_table.py regenerates it).
+#[test]
+fn readme_lists_every_check() {
+    use rbcflow::pipeline::config::Expectation;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let p = rbcflow::pipeline::config::Pipeline::load(&root.join("pipeline.toml")).unwrap();
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let mut n = 0;
+    for (study, s) in &p.file.studies {
+        for c in &s.checks {
+            let e = match c.expectation {
+                Expectation::Holds => "holds",
+                Expectation::Differs => "differs",
+            };
+            let marks: Vec<&str> = ["ci", "quick", "paper"]
+                .iter()
+                .map(|pr| {
+                    if c.profiles.iter().any(|x| x == pr) {
+                        "x"
+                    } else {
+                        ""
+                    }
+                })
+                .collect();
+            let row = format!(
+                "| {study} | `{}` | L{} | {e} | {} |",
+                c.id,
+                c.line,
+                marks.join(" | ")
+            );
+            assert!(
+                readme.lines().any(|l| l == row),
+                "README lacks {row:?}: run scripts/check_table.py"
+            );
+            n += 1;
+        }
+    }
+    let table_rows = readme
+        .lines()
+        .filter(|l| l.starts_with("| ") && l.contains(" | `") && l.contains(" | L"))
+        .count();
+    assert_eq!(
+        table_rows, n,
+        "the README's table has rows for checks that do not exist"
+    );
+}
