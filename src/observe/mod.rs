@@ -28,6 +28,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 pub mod fit;
+pub mod lobes;
 pub mod section;
 pub mod tracer;
 
