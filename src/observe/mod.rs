@@ -31,6 +31,7 @@ pub mod fit;
 pub mod lobes;
 pub mod section;
 pub mod tracer;
+pub mod vortices;
 
 use crate::measures::Measures;
 use crate::mesh::Point;
