@@ -1,5 +1,5 @@
-//! The number of lobes of a closed triangulated surface (the multilobe shapes of the
-//! paper's high-shear regime): the persistent local maxima of the distance from the centroid.
+//! The number of lobes of a closed triangulated surface (multilobed cell shapes): the
+//! persistent local maxima of the distance from the centroid.
 //!
 //! # Definition
 //!
@@ -21,9 +21,9 @@
 //!
 //! So a sphere, or any shape whose height has one dominant maximum, has **one** lobe (not
 //! zero): the count is the number of significant bumps of `r`, and a convex shape with
-//! `k` bumps (a `k`-lobed cell) has `k`; a prolate spheroid (two tips) has 2; a discocyte,
-//! whose maximum is the rim, a ring of nearly equal height, has 1 when the threshold exceeds
-//! the variation along the rim. The threshold is in the length unit of the points; a
+//! `k` bumps (a `k`-lobed cell) has `k`; a prolate spheroid (two tips) has 2. A discocyte,
+//! whose maximum is the rim, a ring of nearly equal height, should count 1 once the
+//! threshold exceeds the variation along the rim (not tested). The threshold is in the length unit of the points; a
 //! scale-free one is a fraction of the mean radius.
 //!
 //! # Centroid
@@ -36,11 +36,11 @@
 //! # Accuracy
 //!
 //! Heights are sampled at the vertices only: a maximum is placed at the highest vertex of
-//! its bump and a saddle at the vertex where two components first touch, so both are low
+//! its bump and a saddle at the vertex where two components first touch, so both are off
 //! by up to the variation of `r` over one edge near a critical point, `O(h^2 |r''|)` for
 //! an edge length `h` (measured in the tests: the persistence `eps` of the bumps of
-//! `r = 1 + eps cos(k phi) sin^2 theta` is found within 1.0 % at 2562 vertices, with no spurious maxima). Bumps
-//! narrower than the mesh spacing are not resolved.
+//! `r = 1 + eps cos(k phi) sin^2 theta` is found within 1.0 % at 2562 vertices, with no
+//! spurious maxima). Bumps narrower than the mesh spacing are not resolved.
 
 use thiserror::Error;
 
