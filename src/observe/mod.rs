@@ -29,9 +29,11 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 pub mod convexity;
 pub mod fit;
+pub mod lobes;
 pub mod section;
 pub mod signal;
 pub mod tracer;
+pub mod vortices;
 
 use crate::measures::Measures;
 use crate::mesh::Point;
