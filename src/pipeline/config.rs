@@ -232,6 +232,10 @@ pub struct PanelSpec {
     pub plane: Option<String>,
     /// Section and surface panels: the time (t*; 0 or a snapshot time of the cases).
     pub time: Option<f64>,
+    /// Section and surface panels, instead of `time`: `"d_min"` or `"d_max"`, the
+    /// snapshot of the second half with the smallest or largest D (its time is added to
+    /// the panel's title).
+    pub at: Option<String>,
     /// Section-field panels: the snapshot times drawn.
     pub times: Option<Vec<f64>>,
     /// Surface panels: the colour range `[min, max]` of the area change.

@@ -70,6 +70,7 @@ pub fn all_quantities() -> impl Iterator<Item = &'static (&'static str, &'static
     QUANTITIES
         .iter()
         .chain(super::shear_quantities::SHEAR_QUANTITIES.iter())
+        .chain(super::shape_quantities::SHAPE_QUANTITIES.iter())
 }
 
 /// A time series table: column names (units stripped) and rows.
@@ -269,6 +270,7 @@ impl CaseData {
         q.insert("membrane_frequency", Value::Num(membrane_frequency));
         self.extension_quantities(case, &mut q);
         super::shear_quantities::insert(self, case, &mut q);
+        super::shape_quantities::insert(self, &mut q);
         debug_assert_eq!(q.len(), all_quantities().count());
         q
     }

@@ -21,6 +21,7 @@ pub mod fits;
 pub mod measure;
 pub mod report;
 pub mod shape_figures;
+pub mod shape_quantities;
 pub mod shear_quantities;
 pub mod slurm;
 pub mod snapshots;

@@ -39,8 +39,13 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
         PanelKind::Section | PanelKind::SectionField | PanelKind::Surface
     );
     if !shape_kind {
-        if p.plane.is_some() || p.time.is_some() || p.times.is_some() || p.range.is_some() {
-            return Err("plane, time, times and range are keys of section, section-field and surface panels only".into());
+        if p.plane.is_some()
+            || p.time.is_some()
+            || p.at.is_some()
+            || p.times.is_some()
+            || p.range.is_some()
+        {
+            return Err("plane, time, at, times and range are keys of section, section-field and surface panels only".into());
         }
         if p.view.is_some() || p.view_right.is_some() {
             return Err("view and view_right are keys of surface panels only".into());
@@ -63,9 +68,14 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
         _ => {}
     }
     match p.kind {
-        PanelKind::Section | PanelKind::Surface => match p.time {
-            Some(t) if time_ok(t) => {}
-            other => return Err(format!("time = {other:?}: give a time >= 0 (t*)")),
+        PanelKind::Section | PanelKind::Surface => match (p.time, p.at.as_deref()) {
+            (Some(t), None) if time_ok(t) => {}
+            (None, Some("d_min" | "d_max")) => {}
+            (t, at) => {
+                return Err(format!(
+                    "time = {t:?}, at = {at:?}: give a time >= 0 (t*) or at = \"d_min\" | \"d_max\""
+                ))
+            }
         },
         _ => {
             let times = p.times.as_deref().unwrap_or(&[]);
@@ -121,6 +131,23 @@ fn axis_index(name: &str) -> usize {
     }
 }
 
+/// The state a section or surface panel draws for case `name`: at its `time`, or the
+/// second half's snapshot of smallest or largest D (`at`), with the time it was taken at.
+fn panel_state<'a>(
+    p: &PanelSpec,
+    d: &'a StudyData,
+    name: &str,
+) -> Result<&'a SampledState, String> {
+    match p.at.as_deref() {
+        Some(which) => {
+            let data = d.data[name].as_ref().expect("present");
+            super::shape_quantities::late_extreme(data, which == "d_max")
+                .ok_or_else(|| format!("case {name} has no snapshot in the second half of its run"))
+        }
+        None => state_at(d, name, p.time.expect("checked")),
+    }
+}
+
 /// The state of a case at `t`, or an error naming what is missing.
 fn state_at<'a>(d: &'a StudyData, name: &str, t: f64) -> Result<&'a SampledState, String> {
     let data = d.data[name].as_ref().expect("present");
@@ -140,11 +167,10 @@ pub fn section_panel(
     mut panel: Panel,
 ) -> Result<Panel, String> {
     let plane = SectionPlane::parse(p.plane.as_deref().unwrap_or("")).expect("checked");
-    let t = p.time.expect("checked");
     let (u, v, _) = plane.axes();
     for s in &p.series {
         for name in match_cases(all_names, &s.cases) {
-            let st = state_at(d, &name, t)?;
+            let st = panel_state(p, d, &name)?;
             let case = case_by_name(d, &name);
             let mark = s.mark.as_deref().and_then(parse_mark).unwrap_or(Mark::Line);
             let loops = st.section(plane)?;
@@ -233,7 +259,6 @@ pub fn surface_panel(
     d: &StudyData,
     mut panel: Panel,
 ) -> Result<Panel, String> {
-    let t = p.time.expect("checked");
     let [lo, hi] = p.range.expect("checked");
     let name = p
         .series
@@ -242,7 +267,7 @@ pub fn surface_panel(
         .next()
         .expect("checked: one case");
     let case = case_by_name(d, &name);
-    let st = state_at(d, &name, t)?;
+    let st = panel_state(p, d, &name)?;
     let shape = case.resolved.shape.build().map_err(|e| e.to_string())?;
     let refine = VIEW_LEVEL.saturating_sub(case.resolved.shape.level);
     let geo = sample(&shape.surface, &st.nodal.positions, refine);
@@ -305,7 +330,10 @@ pub fn surface_panel(
             .map(|k| colors::diverging(-1.0 + 2.0 * (k as f64 + 0.5) / n as f64))
             .collect(),
     };
-    let title = panel.title.clone().unwrap_or_else(|| case.label.clone());
+    let mut title = panel.title.clone().unwrap_or_else(|| case.label.clone());
+    if p.at.is_some() {
+        title = format!("{title} (t* = {:.2})", st.time);
+    }
     Ok(panel
         .title(title)
         .equal_aspect(true)

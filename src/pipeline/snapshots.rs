@@ -82,6 +82,20 @@ pub struct SampledState {
     pub centre: Point,
     /// The state on the control points it was sampled from.
     pub nodal: NodalSnapshot,
+    /// The smallest triangle quality of the control mesh ([`triangle_quality`]).
+    pub mesh_quality: f64,
+}
+
+/// The quality `q = 4 sqrt(3) A / (l_1^2 + l_2^2 + l_3^2)` of a triangle: 1 for an
+/// equilateral one, 0 for a degenerate one (`A` its area, `l_k` its edges).
+pub fn triangle_quality(a: &Point, b: &Point, c: &Point) -> f64 {
+    let area = 0.5 * (b - a).cross(&(c - a)).norm();
+    let l2 = (b - a).norm_squared() + (c - b).norm_squared() + (a - c).norm_squared();
+    if l2 > 0.0 {
+        4.0 * 3f64.sqrt() * area / l2
+    } else {
+        0.0
+    }
 }
 
 impl SampledState {
@@ -178,7 +192,15 @@ fn sampled(surface: &LoopSurface, snap: &NodalSnapshot, refine: usize) -> Sample
         .map(|p| p.x)
         .collect();
     let centre = s.points.iter().sum::<Point>() / s.points.len() as f64;
+    let x = &snap.positions;
+    let mesh_quality = surface
+        .mesh()
+        .triangles()
+        .iter()
+        .map(|t| triangle_quality(&x[t[0]], &x[t[1]], &x[t[2]]))
+        .fold(f64::INFINITY, f64::min);
     SampledState {
+        mesh_quality,
         time: snap.time,
         points: s.points,
         triangles: s.triangles,
@@ -190,7 +212,9 @@ fn sampled(surface: &LoopSurface, snap: &NodalSnapshot, refine: usize) -> Sample
 }
 
 /// The initial shape and every `snapshot_NNN.json` of `run_dir`, in time order. Cases
-/// without snapshots give the initial shape only.
+/// without snapshots give the initial shape only; a run that stopped (a numerical failure)
+/// before a snapshot time has the snapshots up to there (snapshots are written in time
+/// order, and the cache's manifest guards a finished run's files).
 pub fn load(run_dir: &Path, scene: &Resolved) -> Result<Vec<SampledState>, String> {
     let shape = scene.shape.build().map_err(|e| e.to_string())?;
     let n = shape.control.len();
@@ -205,6 +229,9 @@ pub fn load(run_dir: &Path, scene: &Resolved) -> Result<Vec<SampledState>, Strin
     let mut out = vec![sampled(&shape.surface, &initial, refine)];
     for k in 0..scene.snapshots.len() {
         let p = run_dir.join(format!("snapshot_{k:03}.json"));
+        if !p.exists() {
+            break;
+        }
         let f = std::fs::File::open(&p).map_err(|e| format!("{}: {e}", p.display()))?;
         let snap =
             read_json(std::io::BufReader::new(f)).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -225,4 +252,23 @@ pub fn at_time(states: &[SampledState], t: f64) -> Option<&SampledState> {
     states
         .iter()
         .find(|s| (s.time - t).abs() <= 1e-6 * t.abs().max(1.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 1 for an equilateral triangle, sqrt(3)/2 for the right isosceles one, 0 when flat.
+    #[test]
+    fn triangle_quality_of_known_triangles() {
+        let p = |x: f64, y: f64| Point::new(x, y, 0.0);
+        let eq = triangle_quality(&p(0.0, 0.0), &p(1.0, 0.0), &p(0.5, 0.75f64.sqrt()));
+        assert!((eq - 1.0).abs() < 1e-14);
+        let right = triangle_quality(&p(0.0, 0.0), &p(1.0, 0.0), &p(0.0, 1.0));
+        assert!((right - 0.75f64.sqrt()).abs() < 1e-14);
+        assert_eq!(
+            triangle_quality(&p(0.0, 0.0), &p(1.0, 0.0), &p(2.0, 0.0)),
+            0.0
+        );
+    }
 }
