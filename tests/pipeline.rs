@@ -391,3 +391,47 @@ fn readme_lists_every_check() {
         "the README's table has rows for checks that do not exist"
     );
 }
+
+/// A fit over cases end to end: three capsules at shear stresses 0.25, 0.5 and 1 Pa over
+/// 0.2 t*, where the early deformation grows like Ca t (D ~ Ca at a fixed t*): the fitted
+/// exponent of D against the shear rate is 1 within 10 %, the check on it holds, and the
+/// sweep panel with the fitted line and a slope line is drawn.
+#[test]
+fn a_power_law_fit_over_cases() {
+    let text_ = tiny(false)
+        .replace(
+            "[[studies.tiny.cases]]\nname = \"a\"\n",
+            "[[studies.tiny.cases]]\nname = \"a\"\n[[studies.tiny.cases]]\nname = \"s_lo\"\nset = { \"point.shear_stress_Pa\" = 0.25 }\n[[studies.tiny.cases]]\nname = \"s_hi\"\nset = { \"point.shear_stress_Pa\" = 1.0 }\n",
+        )
+        .replace(
+            "[[studies.tiny.checks]]\nid = \"reaches-the-end\"",
+            "[[studies.tiny.fits]]\nname = \"dfit\"\ncases = \"s_*\"\nx = \"shear_rate_per_s\"\ny = \"d_final\"\n[[studies.tiny.fits]]\nname = \"dall\"\ncases = \"*\"\nx = \"shear_rate_per_s\"\ny = \"d_final\"\n\n[[studies.tiny.checks]]\nid = \"d-linear-in-ca\"\nstatement = \"D grows like Ca\"\nline = 3\nexpr = \"0.9 < dall.exponent < 1.1 and dall.points == 3\"\nexpectation = \"holds\"\nprofiles = [\"ci\"]\n\n[[studies.tiny.figures]]\nid = \"fig98\"\ntitle = \"fit\"\ncaption = \"D against the rate.\"\n[[studies.tiny.figures.panels]]\nkind = \"sweep\"\nx = \"shear_rate_per_s\"\ny = \"d_final\"\nx_log = true\ny_log = true\nx_label = \"rate\"\ny_label = \"D\"\nslope_lines = [1.0]\nseries = [{ cases = \"*\", label = \"capsule\", fit = \"power-law\", mark = \"points\" }]\n\n[[studies.tiny.checks]]\nid = \"reaches-the-end\"",
+        );
+    // `dfit` matches two cases: rejected when the pipeline is read.
+    let bad = Env::with_text("fitbad", &text_);
+    let o = bad.run(&["list"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("a fit needs at least 3"));
+    // Without it: b is a capsule-capsule, so fit the capsules a, s_lo, s_hi by "*" minus b.
+    let good = text_
+        .replace("name = \"dfit\"\ncases = \"s_*\"\nx = \"shear_rate_per_s\"\ny = \"d_final\"\n[[studies.tiny.fits]]\n", "")
+        .replace("[[studies.tiny.cases]]\nname = \"b\"\nset = { \"model.kind\" = \"capsule-capsule\" }\n", "")
+        .replace("series = [{ cases = \"a\" }, { cases = \"b\" }]", "series = [{ cases = \"a\" }]")
+        .replace("a.t_end >= 0.2 - 1e-9 and b.t_end >= 0.2 - 1e-9", "a.t_end >= 0.2 - 1e-9");
+    let env = Env::with_text("fit", &good);
+    let r = env.run(&["run"]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    let checks: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(env.dir.join("figures/ci/checks.json")).unwrap(),
+    )
+    .unwrap();
+    let row = checks
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["id"] == "d-linear-in-ca")
+        .unwrap();
+    assert_eq!(row["verdict"], "holds", "{row}");
+    let (w, h, _) = png_pixels(&env.dir.join("figures/ci/fig98.png"));
+    assert!(w > 100 && h > 100);
+}
