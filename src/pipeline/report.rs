@@ -141,7 +141,8 @@ pub fn write(
             );
         }
         let _ = writeln!(s, "\n### Cases\n");
-        let _ = writeln!(s, "| case | model | N | lambda | rate* | C_f* | span (t*) | status | steps | wall | regime |\n|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "Drift: the largest `|V/V0 - 1|` over the run; mesh: the smallest triangle quality `4 sqrt(3) A / sum l^2` of the control mesh over the snapshots (1 equilateral; `-` without snapshots).\n");
+        let _ = writeln!(s, "| case | model | N | lambda | rate* | C_f* | span (t*) | status | steps | wall | regime | volume drift | mesh |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for c in &st.cases {
             let m = &c.resolved.model;
             let (status, steps, wall) = match st.manifests.get(&c.name) {
@@ -152,16 +153,22 @@ pub fn write(
                 ),
                 None => ("missing".into(), "-".into(), "-".into()),
             };
-            let regime = st.quantities[&c.name]
-                .as_ref()
+            let q = st.quantities[&c.name].as_ref();
+            let regime = q
                 .map(|q| match &q["regime"] {
                     super::expr::Value::Str(r) => r.clone(),
                     other => other.to_string(),
                 })
                 .unwrap_or_else(|| "-".into());
+            let number = |k: &str| match q.map(|q| &q[k]) {
+                Some(super::expr::Value::Num(v)) if v.is_finite() => super::expr::format_number(*v),
+                _ => "-".into(),
+            };
+            // The initial shape alone is no measurement of the run's mesh.
+            let has_snapshots = !c.resolved.snapshots.is_empty();
             let _ = writeln!(
                 s,
-                "| {} | {:?} | {} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {:?} | {} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 c.name,
                 m.kind,
                 c.resolved.shape.level,
@@ -176,7 +183,13 @@ pub fn write(
                 status,
                 steps,
                 wall,
-                regime
+                regime,
+                number("volume_drift"),
+                if has_snapshots {
+                    number("mesh_quality_min")
+                } else {
+                    "-".into()
+                }
             );
         }
         let _ = writeln!(s);
