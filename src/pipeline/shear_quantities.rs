@@ -3,17 +3,19 @@
 //! the concavities of the sections, the markers' excursions, and the time shift between
 //! two runs of different initial orientation (paper section 4.2).
 //!
-//! `theta_ellipsoid_over_pi`: theta of the symmetry axis (the paper's angle) is undefined
-//! for a start with the axis along the vorticity (its projection on the shear plane is
-//! zero, inventory section 7 item 13). Both starts are therefore compared by the angle of
-//! the inertia ellipsoid: the shear-plane direction perpendicular to the long principal
-//! axis, measured from the gradient direction `y` towards `x` like theta, i.e. minus the
-//! long axis's inclination to `x`. For a discocyte tank-treading with its axis in the shear
-//! plane and its long axis perpendicular to it, the two angles are equal (the transition
-//! runs: theta/pi = -0.116 against this -0.116). At `t = 0` of the vorticity start the long
-//! axis is not defined (the disc is round in the shear plane): the first samples are noise
-//! until the flow elongates the cell. The angle is kept in `[-1/2, 1/2)` (not continued
-//! through wraps), which holds a tank-treading cell.
+//! `theta_ellipsoid_over_pi`: theta of the symmetry axis (the paper's angle, from `y`
+//! towards `x`) is undefined for a start with the axis along the vorticity (its projection
+//! on the shear plane is zero, inventory section 7 item 13). Both starts are therefore
+//! compared by the cell's angle in the shear plane: theta of the symmetry axis (the inertia
+//! ellipsoid's short axis) while that axis lies within 45 degrees of the shear plane, and
+//! otherwise the shear-plane direction perpendicular to the long principal axis, i.e.
+//! minus the long axis's inclination to `x` (for a cell whose axis is in the shear plane
+//! and whose long axis is perpendicular to it the two are equal: the transition runs have
+//! theta/pi = -0.116 and -inclination -0.116). The long axis alone would not do for the
+//! in-plane start: when the disc's two large moments cross, it jumps between the shear
+//! plane and the vorticity axis (the discocyte-reference capsule: spikes of 0.4). At
+//! `t = 0` of the vorticity start the long axis is not defined (the disc is round in the
+//! shear plane): that first sample is noise. The angle is kept in `[-1/2, 1/2)`.
 
 use std::collections::BTreeMap;
 
@@ -30,7 +32,7 @@ pub const CONCAVITY_THRESHOLD: f64 = 1e-3;
 
 /// The quantities of this module with their meaning (part of `measure::QUANTITIES`).
 pub const SHEAR_QUANTITIES: [(&str, &str); 19] = [
-    ("theta_e_mean", "mean of theta_ellipsoid/pi over the second half (theta of the inertia ellipsoid: the shear-plane direction perpendicular to its long axis, from y towards x; src/pipeline/shear_quantities.rs)"),
+    ("theta_e_mean", "mean of theta_ellipsoid/pi over the second half (the cell's angle in the shear plane for either start: theta of the symmetry axis while it is within 45 degrees of the shear plane, else the direction perpendicular to the long axis; src/pipeline/shear_quantities.rs)"),
     ("theta_e_amplitude", "half the peak-to-peak range of theta_ellipsoid/pi over the second half (the swinging amplitude)"),
     ("swing_frequency", "frequency of theta_ellipsoid from its upward crossings of the mean over the second half (cycles per t*; NaN with fewer than two)"),
     ("d_frequency", "frequency of D from its upward crossings of the mean over the second half (cycles per t*)"),
@@ -51,22 +53,26 @@ pub const SHEAR_QUANTITIES: [(&str, &str); 19] = [
     ("shear_rate_per_s", "the shear (or extension) rate of the case's point (1/s)"),
 ];
 
-/// Appends the column `theta_ellipsoid_over_pi = -inclination_over_pi`, in `[-1/2, 1/2)`
-/// like the inclination (not continued through its wraps: the first sample of a vorticity
-/// start is noise, and a continuation from it would offset the whole run by a turn; a
-/// tank-treading cell stays well inside the range). Nothing if the column is absent.
+/// Appends the column `theta_ellipsoid_over_pi` (module documentation): `theta_over_pi`
+/// where the symmetry axis lies within 45 degrees of the shear plane (`phi/pi` in
+/// `[1/4, 3/4]`), else `-inclination_over_pi`, both in `[-1/2, 1/2)` (not continued
+/// through wraps: the first sample of a vorticity start is noise, and a continuation from
+/// it would offset the whole run by a turn; a tank-treading cell stays well inside the
+/// range). Nothing if a column is absent.
 pub fn add_theta_ellipsoid(series: &mut Table) {
-    let Some(k) = series
-        .columns
-        .iter()
-        .position(|c| c == "inclination_over_pi")
-    else {
+    let col = |n: &str| series.columns.iter().position(|c| c == n);
+    let (Some(kt), Some(kp), Some(ki)) = (
+        col("theta_over_pi"),
+        col("phi_over_pi"),
+        col("inclination_over_pi"),
+    ) else {
         return;
     };
     series.columns.push("theta_ellipsoid_over_pi".into());
     for r in &mut series.rows {
-        let v = -r[k];
-        r.push(if v >= 0.5 { v - 1.0 } else { v });
+        let in_plane = (0.25..=0.75).contains(&r[kp]);
+        let v = if in_plane { r[kt] } else { -r[ki] };
+        r.push(v - (v + 0.5).floor());
     }
 }
 
@@ -246,22 +252,27 @@ pub fn insert_pair(data: &CaseData, partner: &CaseData, q: &mut BTreeMap<&'stati
 mod tests {
     use super::*;
 
-    /// The column is minus the inclination in [-1/2, 1/2) (the inclination's +1/2, the
-    /// vorticity start's round disc at t = 0, maps to -1/2).
+    /// The column is theta while the axis is near the shear plane, minus the inclination
+    /// when it is near the vorticity, in [-1/2, 1/2).
     #[test]
-    fn theta_ellipsoid_is_minus_inclination() {
+    fn theta_ellipsoid_switches_with_the_axis() {
         let mut t = Table {
-            columns: vec!["t".into(), "inclination_over_pi".into()],
+            columns: vec![
+                "t".into(),
+                "theta_over_pi".into(),
+                "phi_over_pi".into(),
+                "inclination_over_pi".into(),
+            ],
             rows: vec![
-                vec![0.0, -0.5],
-                vec![1.0, 0.45],
-                vec![2.0, -0.45],
-                vec![3.0, 0.5],
+                vec![0.0, -0.2, 0.5, 0.4],
+                vec![1.0, 1.8, 0.3, 0.0],
+                vec![2.0, 0.3, 0.1, 0.2],
+                vec![3.0, 0.3, 0.9, -0.5],
             ],
         };
         add_theta_ellipsoid(&mut t);
         let c = t.column("theta_ellipsoid_over_pi").unwrap();
-        let want = [-0.5, -0.45, 0.45, -0.5];
+        let want = [-0.2, -0.2, -0.2, -0.5];
         for (a, b) in c.iter().zip(want) {
             assert!((a - b).abs() < 1e-12, "{c:?}");
         }
