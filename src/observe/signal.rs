@@ -95,9 +95,10 @@ pub fn best_shift(
     }
 }
 
-/// Frequency (cycles per unit time) of an oscillation from its upward crossings of its
-/// mean over the samples with `t >= from`: `(m - 1) / (t_m - t_1)` for `m >= 2` crossings
-/// at interpolated times `t_1 < ... < t_m`; NaN with fewer than two.
+/// Frequency (cycles per unit time) of an oscillation from its crossings of its mean, up
+/// and down, over the samples with `t >= from`: consecutive crossings are half a period
+/// apart, so `(m - 1) / (2 (t_m - t_1))` for `m >= 2` crossings at interpolated times `t_1
+/// < ... < t_m` (one and a half periods suffice); NaN with fewer than two.
 pub fn crossing_frequency(t: &[f64], y: &[f64], from: f64) -> f64 {
     let k0 = t.iter().position(|&v| v >= from).unwrap_or(t.len());
     let n = t.len().min(y.len());
@@ -105,12 +106,14 @@ pub fn crossing_frequency(t: &[f64], y: &[f64], from: f64) -> f64 {
         return f64::NAN;
     }
     let mean = y[k0..n].iter().sum::<f64>() / (n - k0) as f64;
-    let ups: Vec<f64> = (k0..n - 1)
-        .filter(|&k| y[k] < mean && y[k + 1] >= mean)
+    let crossings: Vec<f64> = (k0..n - 1)
+        .filter(|&k| (y[k] < mean) != (y[k + 1] < mean))
         .map(|k| t[k] + (t[k + 1] - t[k]) * (mean - y[k]) / (y[k + 1] - y[k]))
         .collect();
-    match (ups.first(), ups.last()) {
-        (Some(a), Some(b)) if ups.len() >= 2 && b > a => (ups.len() - 1) as f64 / (b - a),
+    match (crossings.first(), crossings.last()) {
+        (Some(a), Some(b)) if crossings.len() >= 2 && b > a => {
+            (crossings.len() - 1) as f64 / (2.0 * (b - a))
+        }
         _ => f64::NAN,
     }
 }
@@ -201,11 +204,18 @@ mod tests {
         assert!(best_shift((&a.0, &a.1), (&b.0, &b.1), (2.0, 20.0), (100.0, 110.0), 1.0).is_none());
     }
 
+    /// A sine over many periods, and over one and a half (two crossings of one sense
+    /// only, three in all).
     #[test]
     fn frequency_from_mean_crossings() {
         let (t, y) = sampled(0.1, 200.0, |t| 0.4 + 0.1 * (2.0 * PI * 0.13 * t).sin());
         let f = crossing_frequency(&t, &y, 100.0);
         assert!((f / 0.13 - 1.0).abs() < 2e-3, "{f}");
+        let (t, y) = sampled(0.05, 64.0, |t| {
+            0.6 + 0.02 * (2.0 * PI * t / 20.0 + 0.7).sin()
+        });
+        let f = crossing_frequency(&t, &y, 32.0);
+        assert!((f * 20.0 - 1.0).abs() < 0.05, "{f}");
         let (t, y) = sampled(0.1, 10.0, |t| t);
         assert!(crossing_frequency(&t, &y, 0.0).is_nan());
     }

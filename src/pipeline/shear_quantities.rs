@@ -34,8 +34,8 @@ pub const CONCAVITY_THRESHOLD: f64 = 1e-3;
 pub const SHEAR_QUANTITIES: [(&str, &str); 19] = [
     ("theta_e_mean", "mean of theta_ellipsoid/pi over the second half (the cell's angle in the shear plane for either start: theta of the symmetry axis while it is within 45 degrees of the shear plane, else the direction perpendicular to the long axis; src/pipeline/shear_quantities.rs)"),
     ("theta_e_amplitude", "half the peak-to-peak range of theta_ellipsoid/pi over the second half (the swinging amplitude)"),
-    ("swing_frequency", "frequency of theta_ellipsoid from its upward crossings of the mean over the second half (cycles per t*; NaN with fewer than two)"),
-    ("d_frequency", "frequency of D from its upward crossings of the mean over the second half (cycles per t*)"),
+    ("swing_frequency", "frequency of theta_ellipsoid from its crossings of the mean, up and down, over the second half (cycles per t*; NaN with fewer than two crossings)"),
+    ("d_frequency", "frequency of D from its crossings of the mean over the second half (cycles per t*)"),
     ("d_skewness", "skewness of D over the second half (0 for a waveform symmetric about its mean)"),
     ("t_settle", "the last time (t*) at which D or theta_ellipsoid/pi lies outside its second-half range widened by 10 % of that range (+1e-3): the length of the transient"),
     ("concavity_yz_t11", "largest concave pocket of the (y, z) section through the centroid at t* = 11, relative to its convex hull (observe::convexity; below 1e-3 is convex)"),
