@@ -376,11 +376,7 @@ pub fn classify(t: &[f64], theta_over_pi: &[f64], rate: f64) -> Classification {
     let (tw, th) = (&t[start..n], &theta_over_pi[start..n]);
     let dt = tw[tw.len() - 1] - tw[0];
     let mean = th.iter().sum::<f64>() / th.len() as f64;
-    let (lo, hi) = th
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let (lo, hi) = signal::min_max(th.iter().copied());
     let amplitude = 0.5 * (hi - lo);
     let scale = if rate.is_finite() && rate != 0.0 {
         rate.abs()

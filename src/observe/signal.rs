@@ -142,8 +142,18 @@ pub fn skewness(t: &[f64], y: &[f64], from: f64) -> f64 {
     }
 }
 
+/// The smallest and largest of `values` (`(inf, -inf)` when there are none; NaNs are
+/// skipped, as `f64::min` does).
+pub fn min_max(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    values
+        .into_iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        })
+}
+
 /// `y` at `at` by linear interpolation in the increasing `x` (NaN outside `[x_0, x_last]`).
-fn interpolate(x: &[f64], y: &[f64], at: f64) -> f64 {
+pub fn interpolate(x: &[f64], y: &[f64], at: f64) -> f64 {
     let n = x.len().min(y.len());
     if n == 0 || !(at >= x[0] && at <= x[n - 1]) {
         return f64::NAN;

@@ -266,11 +266,7 @@ fn power_law_series(pts: &[(f64, f64)], color: Rgb, label: &str) -> Option<Serie
     let p = positive(pts);
     let (x, y): (Vec<f64>, Vec<f64>) = p.iter().copied().unzip();
     let f = crate::observe::fit::power_law(&x, &y).ok()?;
-    let (lo, hi) = x
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let (lo, hi) = crate::observe::signal::min_max(x.iter().copied());
     let n = 50;
     let line = (0..=n).map(|k| {
         let xx = lo * (hi / lo).powf(k as f64 / n as f64);
@@ -292,11 +288,7 @@ fn slope_line(pts: &[(f64, f64)], slope: f64) -> Option<Series> {
     let n = p.len() as f64;
     let xc = (p.iter().map(|q| q.0.ln()).sum::<f64>() / n).exp();
     let yc = (p.iter().map(|q| q.1.ln()).sum::<f64>() / n).exp();
-    let (lo, hi) = p
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
-            (a.min(q.0), b.max(q.0))
-        });
+    let (lo, hi) = crate::observe::signal::min_max(p.iter().map(|q| q.0));
     let line = [lo, hi].map(|x| (x, yc * (x / xc).powf(slope)));
     Some(Series::new(Mark::Line, colors::GREY, line).label(format!("slope {slope}")))
 }

@@ -11,6 +11,9 @@ use std::path::Path;
 use super::case::CaseDef;
 use super::expr::Value;
 use super::snapshots::{SampledState, SectionPlane};
+/// Linear interpolation of a sampled signal (NaN outside it): the one of `observe::signal`.
+pub use crate::observe::signal::interpolate;
+use crate::observe::signal::min_max;
 
 /// Every quantity, with its meaning (and unit): these and
 /// [`super::shear_quantities::SHEAR_QUANTITIES`] ([`all_quantities`]).
@@ -187,11 +190,7 @@ impl CaseData {
         let (t, theta, d) = (col("t"), col("theta_over_pi"), col("D"));
         let half = t.len() / 2;
         let late_d = &d[half.min(d.len())..];
-        let (d_min, d_max) = late_d
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-                (a.min(v), b.max(v))
-            });
+        let (d_min, d_max) = min_max(late_d.iter().copied());
         let mean = |v: &[f64]| {
             if v.is_empty() {
                 f64::NAN
@@ -380,16 +379,6 @@ fn extension_planes(
         SectionPlane::normal_to(a),
         SectionPlane::normal_to(s),
     ))
-}
-
-/// `y` at `x = at` by linear interpolation in the increasing `x` (NaN outside).
-pub fn interpolate(x: &[f64], y: &[f64], at: f64) -> f64 {
-    x.windows(2)
-        .zip(y.windows(2))
-        .find(|(w, _)| w[0] <= at && at <= w[1] && w[1] > w[0])
-        .map_or(f64::NAN, |(w, v)| {
-            v[0] + (v[1] - v[0]) * (at - w[0]) / (w[1] - w[0])
-        })
 }
 
 /// `y` where `x` first reaches `level` (interpolated; NaN if never).

@@ -16,6 +16,7 @@ use super::config::{PanelKind, PanelSpec};
 use super::figures::{case_by_name, model_color, parse_mark, StudyData};
 use super::snapshots::{at_time, SampledState, SectionPlane};
 use crate::mesh::Point;
+use crate::observe::signal::min_max;
 use crate::plot::{colors, Axis, ColorBar, Fill, Mark, Panel, Rgb, Series};
 use crate::sample::sample;
 
@@ -307,14 +308,8 @@ pub fn surface_panel(
         .collect();
     facets.sort_by(|x, y| x.0.total_cmp(&y.0));
     // Room at the right for the colour bar: the x range extended by 45 %.
-    let xs = facets.iter().flat_map(|f| f.1.iter().map(|q| q.0));
-    let (xmin, xmax) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let ys = facets.iter().flat_map(|f| f.1.iter().map(|q| q.1));
-    let (ymin, ymax) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
+    let (xmin, xmax) = min_max(facets.iter().flat_map(|f| f.1.iter().map(|q| q.0)));
+    let (ymin, ymax) = min_max(facets.iter().flat_map(|f| f.1.iter().map(|q| q.1)));
     let pad = 0.05 * (xmax - xmin);
     for (_, pts, color) in facets {
         panel = panel.fill(Fill { points: pts, color });

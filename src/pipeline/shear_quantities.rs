@@ -23,7 +23,7 @@ use super::case::CaseDef;
 use super::expr::Value;
 use super::measure::{CaseData, Table};
 use super::snapshots::{at_time, SectionPlane};
-use crate::observe::signal::{best_shift, crossing_frequency, skewness};
+use crate::observe::signal::{best_shift, crossing_frequency, min_max, skewness};
 
 /// Pockets of a section smaller than this fraction of its hull are not concavities: the
 /// sampled convex section has pockets below 1e-5 (observe::convexity tests), a discocyte's
@@ -78,12 +78,12 @@ pub fn add_theta_ellipsoid(series: &mut Table) {
 
 fn late_range(t: &[f64], y: &[f64]) -> (f64, f64) {
     let from = t.last().copied().unwrap_or(0.0) / 2.0;
-    t.iter()
-        .zip(y)
-        .filter(|(tt, _)| **tt >= from)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, &v)| {
-            (a.min(v), b.max(v))
-        })
+    min_max(
+        t.iter()
+            .zip(y)
+            .filter(|(tt, _)| **tt >= from)
+            .map(|(_, &v)| v),
+    )
 }
 
 /// The last time at which `y` leaves its second-half range widened by 10 % (+1e-3).
@@ -143,11 +143,7 @@ pub fn insert(data: &CaseData, case: &CaseDef, q: &mut BTreeMap<&'static str, Va
         .filter(|s| s.time >= half && s.time > 0.0)
         .filter_map(|s| s.concavity(SectionPlane::Xy).map(|c| c.largest()))
         .collect();
-    let (lo, hi) = late
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
+    let (lo, hi) = min_max(late.iter().copied());
     let concave = late.iter().filter(|&&v| v >= CONCAVITY_THRESHOLD).count();
     num(
         "xy_concave_fraction",
