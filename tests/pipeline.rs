@@ -338,6 +338,12 @@ fn the_project_pipeline_is_valid() {
     let p = rbcflow::pipeline::config::Pipeline::load(&path).unwrap();
     for profile in ["ci", "quick", "paper"] {
         for s in p.studies_for(profile, &[]).unwrap() {
+            if s == rbcflow::pipeline::tradeoff::TRADEOFF {
+                let spec = p.file.tradeoff.as_ref().unwrap();
+                let variants = rbcflow::pipeline::tradeoff::resolve(&p, spec, profile).unwrap();
+                assert!(variants.iter().all(|v| !v.cases.is_empty()));
+                continue;
+            }
             assert!(!rbcflow::pipeline::case::resolve_study(&p, profile, &s)
                 .unwrap()
                 .is_empty());
@@ -434,4 +440,139 @@ fn a_power_law_fit_over_cases() {
     assert_eq!(row["verdict"], "holds", "{row}");
     let (w, h, _) = png_pixels(&env.dir.join("figures/ci/fig98.png"));
     assert!(w > 100 && h > 100);
+}
+
+/// The trade-off study of the tiny pipeline: three settings of case `a`, one of them the
+/// study's own scene (so its cache entry is shared), errors against the finest, the
+/// figure, the report's section, a setting's case run alone, and bad `[tradeoff]` input.
+#[test]
+fn the_tradeoff_study_measures_settings_against_the_finest() {
+    let tradeoff = r#"
+[tradeoff]
+title = "speed against accuracy"
+[[tradeoff.settings]]
+name = "coarse"
+set = { "time.tolerance" = 1e-2 }
+[[tradeoff.settings]]
+name = "same"
+set = { "shape.level" = 1 }
+[[tradeoff.settings]]
+name = "fine"
+label = "tolerance 1e-6"
+set = { "time.tolerance" = 1e-6 }
+[[tradeoff.studies]]
+study = "tiny"
+cases = ["a"]
+settings = ["coarse", "same", "fine"]
+reference = ["fine"]
+observables = [
+    { name = "D", expr = "a.d_final" },
+    { name = "angle", expr = "a.theta_final", scale = 0.5 },
+    { name = "regime", expr = "a.regime" },
+]
+"#;
+    let good = tiny(false).replace("studies = [\"tiny\"]", "studies = [\"tiny\", \"tradeoff\"]")
+        + tradeoff;
+    let env = Env::with_text("tradeoff", &good);
+    let r = env.run(&["run"]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    // a and b of the study, a at "coarse" and at "fine"; "same" is the study's a.
+    assert_eq!(env.entries().len(), 4, "{}", text(&r));
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(env.dir.join("figures/ci/tradeoff.json")).unwrap(),
+    )
+    .unwrap();
+    let st = &json[0];
+    assert_eq!(st["study"], "tiny");
+    assert_eq!(st["reference"], "fine");
+    let settings = st["settings"].as_array().unwrap();
+    let names: Vec<&str> = settings
+        .iter()
+        .map(|s| s["setting"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["coarse", "same", "fine"]);
+    for s in settings {
+        assert_eq!(s["complete"], true, "{s}");
+        assert!(s["wall_s"].as_f64().unwrap() > 0.0, "{s}");
+        // The check on `a` alone is evaluated at every setting; the one needing `b`
+        // (not run by the trade-off) is not.
+        assert_eq!(s["verdicts"]["recorded-difference"], "differs", "{s}");
+        assert_eq!(s["verdicts"]["reaches-the-end"], "not-evaluated", "{s}");
+        // 0.2 t* is too short to classify: the regime is undetermined, so it has no
+        // value and no error (never a made-up 0).
+        assert!(
+            s["errors"]["regime"].is_null() && s["values"]["regime"].is_null(),
+            "{s}"
+        );
+    }
+    let err = |i: usize, o: &str| settings[i]["errors"][o].as_f64().unwrap();
+    assert_eq!(err(2, "D"), 0.0);
+    assert_eq!(err(2, "angle"), 0.0);
+    // A looser tolerance is further from the reference than the study's 1e-4 default.
+    assert!(err(0, "D") >= err(1, "D") && err(0, "D") > 0.0, "{st}");
+    let report = std::fs::read_to_string(env.dir.join("figures/ci/REPORT.md")).unwrap();
+    assert!(
+        report.contains("## tradeoff: speed against accuracy"),
+        "{report}"
+    );
+    assert!(
+        report.contains("Reference (error 0): setting `fine`"),
+        "{report}"
+    );
+    assert!(report.contains("tolerance 1e-6"), "{report}");
+    let (w, h, _) = png_pixels(&env.dir.join("figures/ci/tradeoff-tiny.png"));
+    assert!(w > 100 && h > 100);
+    // `list` names each setting's case; `case` runs one (what a Slurm task calls).
+    let l = env.run(&["list", "--study", "tradeoff"]);
+    assert!(
+        String::from_utf8_lossy(&l.stdout).contains("tiny.a@coarse"),
+        "{}",
+        text(&l)
+    );
+    let c = env.run(&["case", "tiny/a@coarse"]);
+    assert_eq!(c.status.code(), Some(0), "{}", text(&c));
+    let c = env.run(&["case", "tiny/a@nope"]);
+    assert_eq!(c.status.code(), Some(2), "{}", text(&c));
+    assert!(
+        String::from_utf8_lossy(&c.stderr).contains("nope"),
+        "{}",
+        text(&c)
+    );
+
+    for (i, (bad, needle)) in [
+        (
+            good.replace("reference = [\"fine\"]", "reference = [\"finest\"]"),
+            "finest",
+        ),
+        (
+            good.replace("expr = \"a.d_final\"", "expr = \"b.d_final\""),
+            "\"b\"",
+        ),
+        (
+            good.replace("expr = \"a.d_final\"", "expr = \"a.colour\""),
+            "colour",
+        ),
+        (good.replace("scale = 0.5", "scale = -1.0"), "scale"),
+        (good.replace("cases = [\"a\"]", "cases = [\"z\"]"), "\"z\""),
+        (
+            good.replace("\"time.tolerance\" = 1e-2", "\"time.tolerans\" = 1e-2"),
+            "tolerans",
+        ),
+        (
+            good.replace("studies = [\"tiny\", \"tradeoff\"]", "studies = [\"tiny\"]"),
+            "tradeoff",
+        ),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let e = Env::with_text(&format!("tradeoff-bad{i}"), &bad);
+        let o = e.run(&["list"]);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {}", text(&o));
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            msg.contains(needle),
+            "case {i}: expected {needle:?} in {msg}"
+        );
+    }
 }

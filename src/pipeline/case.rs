@@ -3,7 +3,8 @@
 //! content-addressed key of the result.
 //!
 //! Order of application: the template `[studies.S.scene]`, then `[profiles.P] set`, then
-//! `[profiles.P.study.S] set`, then the case's `unset` and `set`, then its `vary` value.
+//! `[profiles.P.study.S] set`, then the case's `unset` and `set`, then its `vary` value,
+//! then, for the trade-off study, its setting ([`resolve_study_with`]).
 //! Keys `point.*` change the study point (e.g. `point.friction_factor`); the point then
 //! gives `flow.kind`, `flow.rate`, `flow.viscosity_ratio` and, for double layers that do
 //! not set a friction themselves, `model.friction` ([`super::units`]). A template or
@@ -37,6 +38,9 @@ pub struct CaseDef {
     pub profile: String,
     /// The case this one is compared with by a time shift (`CaseSpec::partner`).
     pub partner: Option<String>,
+    /// The `[tradeoff]` setting applied last (`None` for a study's own case).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub variant: Option<String>,
     /// The study point after the case's `point.*` overrides.
     pub point: Point,
     /// What the point converts to.
@@ -52,9 +56,12 @@ pub struct CaseDef {
 }
 
 impl CaseDef {
-    /// `study/name`.
+    /// `study/name`, or `study/name@setting` for a case of the trade-off study.
     pub fn id(&self) -> String {
-        format!("{}/{}", self.study, self.name)
+        match &self.variant {
+            Some(v) => format!("{}/{}@{v}", self.study, self.name),
+            None => format!("{}/{}", self.study, self.name),
+        }
     }
 
     /// The cache directory name.
@@ -143,6 +150,20 @@ pub fn resolve_study(
     profile: &str,
     study_name: &str,
 ) -> Result<Vec<CaseDef>, ConfigError> {
+    resolve_study_with(p, profile, study_name, None)
+}
+
+/// A setting of the trade-off study: its name and the overrides applied after everything
+/// else (so that a setting `shape.level = 1` is level 1 whatever the case sets).
+pub type Setting<'a> = (&'a str, &'a toml::Table);
+
+/// The cases of a study at a profile, with a [`Setting`] applied last when given.
+pub fn resolve_study_with(
+    p: &Pipeline,
+    profile: &str,
+    study_name: &str,
+    setting: Option<Setting>,
+) -> Result<Vec<CaseDef>, ConfigError> {
     let study = p.study(study_name)?;
     let prof = p.profile(profile)?;
     let pstudy = prof.study.get(study_name).cloned().unwrap_or_default();
@@ -210,6 +231,15 @@ pub fn resolve_study(
                 one.insert(k, v);
                 apply(p, &format!("{ckey}.vary"), &mut table, &mut point, &one)?;
             }
+            if let Some((sname, set)) = setting {
+                apply(
+                    p,
+                    &format!("tradeoff.settings.{sname}"),
+                    &mut table,
+                    &mut point,
+                    set,
+                )?;
+            }
             let point: Point =
                 toml::Value::Table(point)
                     .try_into()
@@ -251,6 +281,7 @@ pub fn resolve_study(
                 study: study_name.to_string(),
                 label: c.label.clone().unwrap_or_else(|| name.clone()),
                 partner: c.partner.clone(),
+                variant: setting.map(|(n, _)| n.to_string()),
                 name,
                 profile: profile.to_string(),
                 point,

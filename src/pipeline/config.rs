@@ -14,6 +14,7 @@ use serde::Deserialize;
 
 use super::expr::Expr;
 use super::measure::all_quantities;
+use super::tradeoff::TRADEOFF;
 use super::units::{Constants, Point};
 
 /// A `pipeline.toml` that cannot be used.
@@ -304,6 +305,9 @@ pub struct PipelineFile {
     pub cost: CostModel,
     pub profiles: BTreeMap<String, Profile>,
     pub studies: BTreeMap<String, Study>,
+    /// The trade-off study (listed as `tradeoff` in `[pipeline] studies`).
+    #[serde(default)]
+    pub tradeoff: Option<super::tradeoff::TradeoffSpec>,
 }
 
 /// A checked `pipeline.toml` and where it came from.
@@ -392,7 +396,9 @@ impl Pipeline {
     pub fn studies_for(&self, profile: &str, only: &[String]) -> Result<Vec<String>, ConfigError> {
         let prof = self.profile(profile)?;
         for s in only {
-            self.study(s)?;
+            if !(s == TRADEOFF && self.file.tradeoff.is_some()) {
+                self.study(s)?;
+            }
         }
         let at_profile = prof
             .studies
@@ -433,7 +439,22 @@ impl Pipeline {
             }
         }
         let known: Vec<&String> = f.studies.keys().collect();
+        if f.tradeoff.is_some() != f.pipeline.studies.iter().any(|s| s == TRADEOFF) {
+            return Err(self.err(
+                "pipeline.studies",
+                "lists \"tradeoff\" exactly when a [tradeoff] section is defined",
+            ));
+        }
+        if f.studies.contains_key(TRADEOFF) {
+            return Err(self.err(
+                "studies.tradeoff",
+                "the name is that of the [tradeoff] section",
+            ));
+        }
         for s in &f.pipeline.studies {
+            if s == TRADEOFF {
+                continue;
+            }
             if !f.studies.contains_key(s) {
                 return Err(self.err(
                     "pipeline.studies",
@@ -454,9 +475,14 @@ impl Pipeline {
         for (name, study) in &f.studies {
             self.check_study(name, study)?;
         }
+        if let Some(spec) = &f.tradeoff {
+            super::tradeoff::check(self, spec)?;
+        }
         for (pname, prof) in &f.profiles {
             for s in prof.studies.iter().flatten().chain(prof.study.keys()) {
-                if !f.studies.contains_key(s) {
+                // `tradeoff` may be listed in a profile's studies (it has no per-study table).
+                let tradeoff = s == TRADEOFF && !prof.study.contains_key(s) && f.tradeoff.is_some();
+                if !(f.studies.contains_key(s) || tradeoff) {
                     return Err(self.err(
                         format!("profiles.{pname}"),
                         format!("names study {s:?}, which is not defined (defined: {known:?})"),
@@ -465,6 +491,11 @@ impl Pipeline {
             }
             // Resolving every case checks every override path and value at this profile.
             for s in self.studies_for(pname, &[])? {
+                if s == TRADEOFF {
+                    let spec = f.tradeoff.as_ref().expect("checked above");
+                    super::tradeoff::resolve(self, spec, pname)?;
+                    continue;
+                }
                 let cases = super::case::resolve_study(self, pname, &s)?;
                 // A fit's name stands for its cases (a profile may run fewer of them).
                 let names: Vec<&str> = cases

@@ -8,6 +8,8 @@
 //! - [`expr`] and [`checks`]: the conclusions as expressions and their verdicts;
 //! - [`figures`]: the plots; [`report`]: `REPORT.md` and `checks.json`;
 //! - [`slurm`]: `rbcflow submit`, the missing cases as a Slurm job array;
+//! - [`tradeoff`]: the trade-off study, every study's observables and verdicts at a ladder
+//!   of settings against their cost;
 //! - this module: the commands (`run`, `list`, `figures`, `check`, `case`) and the
 //!   parallel runner with its progress display.
 
@@ -25,6 +27,7 @@ pub mod shape_quantities;
 pub mod shear_quantities;
 pub mod slurm;
 pub mod snapshots;
+pub mod tradeoff;
 pub mod units;
 
 use std::collections::{BTreeMap, VecDeque};
@@ -103,9 +106,24 @@ pub struct StudyState {
 pub fn resolve(p: &Pipeline, o: &Options) -> Result<Vec<(String, Vec<CaseDef>)>, PipelineError> {
     let mut out = Vec::new();
     for s in p.studies_for(&o.profile, &o.studies)? {
-        out.push((s.clone(), case::resolve_study(p, &o.profile, &s)?));
+        let cases = match &p.file.tradeoff {
+            Some(spec) if s == tradeoff::TRADEOFF => tradeoff::resolve(p, spec, &o.profile)?
+                .into_iter()
+                .flat_map(|v| v.cases)
+                .collect(),
+            _ => case::resolve_study(p, &o.profile, &s)?,
+        };
+        out.push((s, cases));
     }
     Ok(out)
+}
+
+/// The title of a study (or of the trade-off study).
+fn study_title(p: &Pipeline, name: &str) -> Result<String, ConfigError> {
+    match &p.file.tradeoff {
+        Some(spec) if name == tradeoff::TRADEOFF => Ok(spec.title.clone()),
+        _ => Ok(p.study(name)?.title.clone()),
+    }
 }
 
 /// Estimated wall seconds of `case` from the cost model (`None`: no figure for its level
@@ -154,9 +172,17 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
         p.profile(&o.profile)?.description
     );
     for (study, cases) in resolve(p, o)? {
-        s += &format!("\n{study}: {}\n", p.study(&study)?.title);
+        s += &format!("\n{study}: {}\n", study_title(p, &study)?);
+        let name_of = |c: &CaseDef| match &c.variant {
+            Some(v) => format!("{}.{}@{v}", c.study, c.name),
+            None => c.name.clone(),
+        };
+        let w = cases
+            .iter()
+            .map(|c| name_of(c).len() + 1)
+            .fold(28, usize::max);
         s += &format!(
-            "  {:<28} {:<16} {:>2} {:>7} {:>8} {:>9} {:>7}  {:<10} {}\n",
+            "  {:<w$} {:<16} {:>2} {:>7} {:>8} {:>9} {:>7}  {:<10} {}\n",
             "case", "model", "N", "lambda", "Ca/rate", "C_f*", "span", "estimate", "status"
         );
         for c in &cases {
@@ -171,8 +197,8 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
             }
             let m = &c.resolved.model;
             s += &format!(
-                "  {:<28} {:<16} {:>2} {:>7.4} {:>8.4} {:>9} {:>7}  {:<10} {}\n",
-                c.name,
+                "  {:<w$} {:<16} {:>2} {:>7.4} {:>8.4} {:>9} {:>7}  {:<10} {}\n",
+                name_of(c),
                 model_name(&format!("{:?}", m.kind)),
                 c.resolved.shape.level,
                 m.viscosity_ratio,
@@ -520,6 +546,55 @@ fn finish_study(
     (rows, figs)
 }
 
+/// The trade-off study from the cache: its report section, and its figures when `draw`
+/// (`tradeoff.json` beside them).
+fn finish_tradeoff(
+    p: &Pipeline,
+    o: &Options,
+    spec: &tradeoff::TradeoffSpec,
+    draw: bool,
+) -> Result<(String, Vec<FigureOutcome>), PipelineError> {
+    let variants = tradeoff::resolve(p, spec, &o.profile)?;
+    let states: Vec<StudyState> = variants
+        .iter()
+        .map(|v| {
+            let fits = &p.file.studies[&v.study].fits;
+            load_study(o, &v.study, v.cases.clone(), fits)
+        })
+        .collect();
+    let results = tradeoff::measure(p, spec, &o.profile, &variants, &states);
+    let figs = if draw {
+        let note = format!(
+            "rbcflow, profile {}: the settings of [tradeoff].",
+            o.profile
+        );
+        tradeoff::render(spec, &results, &o.figures, &note)
+    } else {
+        Vec::new()
+    };
+    let drawn: Vec<String> = figs
+        .iter()
+        .filter(|f| !f.files.is_empty())
+        .map(|f| f.id.clone())
+        .collect();
+    let path = o.figures.join("tradeoff.json");
+    let json = serde_json::to_vec_pretty(&results).expect("serialises");
+    cache::write_atomic(&path, &json).map_err(|e| PipelineError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    Ok((tradeoff::markdown(spec, &results, &drawn), figs))
+}
+
+/// What `evaluate_all` gives: the outcome, the studies' states, the trade-off's report
+/// section (when it was selected) and the first error of a case that could not be computed.
+type Evaluated = (
+    Outcome,
+    Vec<StudyState>,
+    Option<String>,
+    Option<PipelineError>,
+);
+
 /// Evaluates (and with `draw` renders) the selected studies; with `compute`, first
 /// computes their missing cases, study by study. A case that cannot be computed (an error
 /// that is not a numerical result) does not stop the others: the first such error is
@@ -529,7 +604,7 @@ fn evaluate_all(
     o: &Options,
     draw: bool,
     compute: bool,
-) -> Result<(Outcome, Vec<StudyState>, Option<PipelineError>), PipelineError> {
+) -> Result<Evaluated, PipelineError> {
     let studies = resolve(p, o)?;
     let mut first_error = None;
     if compute {
@@ -554,7 +629,14 @@ fn evaluate_all(
     let mut rows = Vec::new();
     let mut figs = Vec::new();
     let mut states = Vec::new();
+    let mut tradeoff_section = None;
     for (name, cases) in studies {
+        if let (Some(spec), true) = (&p.file.tradeoff, name == tradeoff::TRADEOFF) {
+            let (md, f) = finish_tradeoff(p, o, spec, draw)?;
+            tradeoff_section = Some(md);
+            figs.extend(f);
+            continue;
+        }
         let st = load_study(o, &name, cases, &p.file.studies[&name].fits);
         let (r, f) = finish_study(p, o, &st, draw);
         rows.extend(r);
@@ -567,6 +649,7 @@ fn evaluate_all(
             figures: figs,
         },
         states,
+        tradeoff_section,
         first_error,
     ))
 }
@@ -574,13 +657,13 @@ fn evaluate_all(
 /// `rbcflow run`: computes the missing cases, renders the figures, evaluates the checks
 /// and writes the report.
 pub fn run(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
-    let (out, states, error) = evaluate_all(p, o, true, true)?;
+    let (out, states, tradeoff_section, error) = evaluate_all(p, o, true, true)?;
     let mut figs = out.figures.clone();
     // Figures 1 and 8 are schematics: drawn with every run of the whole pipeline.
     if o.studies.is_empty() {
         figs.extend(schematics(&o.figures));
     }
-    report::write(p, o, &states, &out.rows, &figs)?;
+    report::write(p, o, &states, &out.rows, &figs, tradeoff_section.as_deref())?;
     match error {
         Some(e) => Err(e),
         None => Ok(Outcome {
@@ -627,7 +710,7 @@ fn schematics(dir: &Path) -> Vec<FigureOutcome> {
 
 /// `rbcflow figures`: re-renders from the cache only (never runs a case).
 pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
-    let (mut out, _, _) = evaluate_all(p, o, true, false)?;
+    let (mut out, _, _, _) = evaluate_all(p, o, true, false)?;
     if o.studies.is_empty() {
         out.figures.extend(schematics(&o.figures));
     }
@@ -636,7 +719,7 @@ pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
 
 /// `rbcflow check`: evaluates the checks from the cache only, writes `checks.json`.
 pub fn check(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
-    let (out, _, _) = evaluate_all(p, o, false, false)?;
+    let (out, _, _, _) = evaluate_all(p, o, false, false)?;
     report::write_checks_json(&o.figures, &out.rows)?;
     Ok(out)
 }
@@ -646,7 +729,28 @@ pub fn run_case(p: &Pipeline, o: &Options, id: &str) -> Result<cache::Manifest, 
     let (study, name) = id
         .split_once('/')
         .ok_or_else(|| p.err("case", format!("{id:?} is not study/case")))?;
-    let cases = case::resolve_study(p, &o.profile, study)?;
+    // `study/case@setting`: a case of the trade-off study.
+    let (name, setting) = match name.split_once('@') {
+        Some((n, s)) => (n, Some(s)),
+        None => (name, None),
+    };
+    let cases = match setting {
+        None => case::resolve_study(p, &o.profile, study)?,
+        Some(s) => {
+            let spec = p
+                .file
+                .tradeoff
+                .as_ref()
+                .and_then(|t| t.setting(s))
+                .ok_or_else(|| {
+                    p.err(
+                        "case",
+                        format!("{id:?}: {s:?} is not a setting of [tradeoff]"),
+                    )
+                })?;
+            case::resolve_study_with(p, &o.profile, study, Some((s, &spec.set)))?
+        }
+    };
     let c = cases.iter().find(|c| c.name == name).ok_or_else(|| {
         p.err(
             "case",

@@ -42,13 +42,14 @@ fn escape(s: &str) -> String {
     s.replace('|', "\\|").replace('\n', " ")
 }
 
-/// Writes `REPORT.md` and `checks.json`.
+/// Writes `REPORT.md` (with the trade-off study's section when given) and `checks.json`.
 pub fn write(
     p: &Pipeline,
     o: &Options,
     states: &[StudyState],
     rows: &[CheckRow],
     figs: &[FigureOutcome],
+    tradeoff: Option<&str>,
 ) -> Result<(), PipelineError> {
     let mut s = String::new();
     let prof = p.profile(&o.profile)?;
@@ -194,8 +195,12 @@ pub fn write(
         }
         let _ = writeln!(s);
     }
+    if let Some(section) = tradeoff {
+        s += section;
+    }
     let others: Vec<&FigureOutcome> = figs
         .iter()
+        .filter(|f| !f.id.starts_with("tradeoff-"))
         .filter(|f| {
             !states.iter().any(|st| {
                 p.file.studies[&st.name]
