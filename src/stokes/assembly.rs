@@ -256,3 +256,43 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     }
     t
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    /// The assembly's inlined kernel is the tested one ([`super::super::kernels`]): the same
+    /// Stokeslet and stresslet values, to rounding, from near to far distances (two
+    /// implementations of one formula must not drift apart).
+    #[test]
+    fn the_assembly_kernel_is_the_tested_kernel() {
+        let mut worst: f64 = 0.0;
+        for (i, scale) in [1e-3, 0.1, 1.0, 7.0, 1e3].into_iter().enumerate() {
+            for k in 0..20 {
+                let t = (i * 20 + k) as f64;
+                let r = Vector3::new(
+                    (1.3 * t).sin(),
+                    (0.7 * t + 1.0).cos(),
+                    (2.1 * t).sin() - 0.3,
+                ) * scale;
+                let ds =
+                    Vector3::new((0.9 * t).cos(), (1.7 * t).sin(), 0.5 + (0.3 * t).cos()) * 0.01;
+                let (g, tk) = super::super::kernels::kernels_sym(&r, &ds);
+                let mut out12 = [0.0; 12];
+                kernel::<12>([r.x, r.y, r.z], [ds.x, ds.y, ds.z], ds.norm(), &mut out12);
+                let mut out6 = [0.0; 6];
+                kernel::<6>([r.x, r.y, r.z], [ds.x, ds.y, ds.z], ds.norm(), &mut out6);
+                let gmax = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let tmax = tk.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-300);
+                for j in 0..6 {
+                    worst = worst
+                        .max((out12[j] - g[j]).abs() / gmax)
+                        .max((out6[j] - g[j]).abs() / gmax)
+                        .max((out12[6 + j] - tk[j]).abs() / tmax);
+                }
+            }
+        }
+        assert!(worst < 1e-14, "largest relative difference {worst:e}");
+    }
+}
