@@ -80,7 +80,7 @@
 //! 1. Continuation: the goal `V*_k` is ramped linearly in the reduced volume from that of the
 //!    discocyte to `v*` over `continuation_steps` stages; then `V*_k = V*`.
 //! 2. Each stage minimises `E` (+ `W_s` if axisymmetric) at fixed multipliers (`sigma`,
-//!    `V_t`, `mu`) by L-BFGS with an Armijo backtracking line search, preconditioned by the
+//!    `V_t`, `mu`) by L-BFGS ([`crate::linalg::lbfgs`]) with an Armijo backtracking line search, preconditioned by the
 //!    lumped mass (discocyte nodal areas); trial points where the surface degenerates are
 //!    rejected like an energy increase.
 //! 3. Stop criterion of a stage: the energy decrease per unit time of the gradient flow
@@ -114,6 +114,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::ModelError;
+use crate::linalg::{lbfgs, LbfgsError, LbfgsParams, LbfgsReport, Objective};
 use crate::measures::{reduced_volume, Measures};
 use crate::membrane::area::area_element;
 use crate::membrane::incompressibility::nodal_areas;
@@ -769,127 +770,37 @@ fn dissipation(quad: &MembraneQuadrature, x: &[f64], g: &[f64]) -> Result<f64, M
     Ok(f.iter().zip(&q).map(|(a, b)| a.dot(b)).sum())
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+/// The relaxation energy on its surface, as an [`Objective`] of the minimiser: the
+/// stopping metric is the dissipation `F^T M^-1 F` with the consistent mass matrix.
+struct Relaxation<'a> {
+    fun: &'a Functional,
+    quad: &'a MembraneQuadrature,
 }
 
-/// Outcome of one L-BFGS minimisation.
-struct Minimised {
-    energies: Vec<f64>,
-    dissipation: f64,
-    converged: bool,
-    iterations: usize,
-    evaluations: usize,
+impl Objective for Relaxation<'_> {
+    type Error = MembraneError;
+    fn eval(&self, x: &[f64]) -> Result<Option<(f64, Vec<f64>)>, MembraneError> {
+        self.fun.eval(x)
+    }
+    fn metric(&self, x: &[f64], g: &[f64]) -> Result<f64, MembraneError> {
+        dissipation(self.quad, x, g)
+    }
 }
 
-/// L-BFGS with Armijo backtracking on `fun`, from `x` (overwritten), with the diagonal
-/// inverse metric `hinv` as the initial Hessian approximation (scaled by Shanno's factor).
-/// Stops when `F^T M^-1 F < max(tol, reduction * (F^T M^-1 F)_start)` (checked with the
-/// consistent mass matrix every 10 iterations, or whenever the lumped estimate is below the
-/// threshold); `converged` reports whether `tol` itself was met.
-fn lbfgs(
+/// [`lbfgs`] on the relaxation energy from `x` (overwritten).
+fn minimise(
     fun: &Functional,
     quad: &MembraneQuadrature,
     x: &mut Vec<f64>,
     hinv: &[f64],
-    (tol, reduction): (f64, f64),
-    max_iterations: usize,
-    memory: usize,
-) -> Result<Minimised, ModelError> {
-    let not_admissible =
-        || ModelError::Invalid("quasi-sphere relaxation: the start surface is degenerate".into());
-    let (mut e, mut g) = fun.eval(x)?.ok_or_else(not_admissible)?;
-    let mut out = Minimised {
-        energies: vec![e],
-        dissipation: f64::INFINITY,
-        converged: false,
-        iterations: 0,
-        evaluations: 1,
-    };
-    let mut hist: std::collections::VecDeque<(Vec<f64>, Vec<f64>, f64)> = Default::default();
-    let mut since_check = usize::MAX;
-    let mut tol_stage = tol;
-    for it in 0..max_iterations {
-        let lumped: f64 = g.iter().zip(hinv).map(|(g, h)| g * g * h).sum();
-        since_check = since_check.saturating_add(1);
-        if lumped < tol_stage || since_check >= 10 {
-            since_check = 0;
-            out.dissipation = dissipation(quad, x, &g)?;
-            if it == 0 {
-                tol_stage = tol.max(reduction * out.dissipation);
-            }
-            if out.dissipation < tol_stage {
-                out.converged = out.dissipation < tol;
-                return Ok(out);
-            }
+    params: &LbfgsParams,
+) -> Result<LbfgsReport, ModelError> {
+    lbfgs(&Relaxation { fun, quad }, x, hinv, params).map_err(|e| match e {
+        LbfgsError::StartNotAdmissible => {
+            ModelError::Invalid("quasi-sphere relaxation: the start surface is degenerate".into())
         }
-        // Two-loop recursion: d = -H g.
-        let mut d: Vec<f64> = g.clone();
-        let mut alphas = Vec::with_capacity(hist.len());
-        for (s, y, rho) in hist.iter().rev() {
-            let a = rho * dot(s, &d);
-            d.iter_mut().zip(y).for_each(|(di, yi)| *di -= a * yi);
-            alphas.push(a);
-        }
-        let gamma = hist.back().map_or(1.0, |(s, y, _)| {
-            let hy: f64 = y.iter().zip(hinv).map(|(y, h)| y * y * h).sum();
-            dot(s, y) / hy
-        });
-        d.iter_mut().zip(hinv).for_each(|(di, h)| *di *= gamma * h);
-        for ((s, y, rho), a) in hist.iter().zip(alphas.iter().rev()) {
-            let b = rho * dot(y, &d);
-            d.iter_mut().zip(s).for_each(|(di, si)| *di += (a - b) * si);
-        }
-        d.iter_mut().for_each(|di| *di = -*di);
-        let mut slope = dot(&g, &d);
-        if slope >= 0.0 {
-            hist.clear();
-            d = g.iter().zip(hinv).map(|(g, h)| -g * h).collect();
-            slope = dot(&g, &d);
-        }
-        // First step (or after a reset): at most 1e-2 per coordinate.
-        let mut t = if hist.is_empty() {
-            let dmax = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            (1e-2 / dmax).min(1.0)
-        } else {
-            1.0
-        };
-        let mut accepted = None;
-        for _ in 0..60 {
-            let xt: Vec<f64> = x.iter().zip(&d).map(|(x, d)| x + t * d).collect();
-            out.evaluations += 1;
-            if let Some((et, gt)) = fun.eval(&xt)? {
-                if et <= e + 1e-4 * t * slope {
-                    accepted = Some((xt, et, gt));
-                    break;
-                }
-            }
-            t *= 0.5;
-        }
-        let Some((xt, et, gt)) = accepted else {
-            // No decrease representable: the stage is at round-off.
-            out.dissipation = dissipation(quad, x, &g)?;
-            out.converged = out.dissipation < tol;
-            return Ok(out);
-        };
-        let s: Vec<f64> = xt.iter().zip(x.iter()).map(|(a, b)| a - b).collect();
-        let y: Vec<f64> = gt.iter().zip(&g).map(|(a, b)| a - b).collect();
-        let sy = dot(&s, &y);
-        if sy > 1e-12 * dot(&s, &s).sqrt() * dot(&y, &y).sqrt() {
-            if hist.len() == memory {
-                hist.pop_front();
-            }
-            hist.push_back((s, y, 1.0 / sy));
-        }
-        *x = xt;
-        e = et;
-        g = gt;
-        out.energies.push(e);
-        out.iterations = it + 1;
-    }
-    out.dissipation = dissipation(quad, x, &g)?;
-    out.converged = out.dissipation < tol;
-    Ok(out)
+        LbfgsError::Objective(m) => m.into(),
+    })
 }
 
 /// Relaxes the initial shape `initial` (control points on the surface of `quad`) to the
@@ -943,14 +854,17 @@ pub fn relax(
         let v_goal = v_start + (params.reduced_volume - v_start) * frac;
         let target = volume_of(v_goal) + offset;
         fun.volume = GlobalConstraint::volume(quad.clone(), params.volume_modulus, target)?;
-        let m = lbfgs(
+        let m = minimise(
             &fun,
             quad,
             &mut x,
             &hinv,
-            (params.dissipation_tol, params.stage_reduction),
-            params.max_iterations,
-            params.memory,
+            &LbfgsParams {
+                tol: params.dissipation_tol,
+                reduction: params.stage_reduction,
+                max_iterations: params.max_iterations,
+                memory: params.memory,
+            },
         )?;
         initial_energy.get_or_insert(m.energies[0]);
         iterations += m.iterations;
@@ -965,7 +879,7 @@ pub fn relax(
         stages.push(Stage {
             goal: v_goal,
             energies: m.energies,
-            dissipation: m.dissipation,
+            dissipation: m.metric,
             converged: m.converged,
             reduced_volume: v,
             max_area_change: max_da,
