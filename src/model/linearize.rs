@@ -32,8 +32,8 @@ use super::{Model, ModelError, State, VesicleMesh};
 use crate::linalg::{gemm_row_major, CsrMatrix, DenseLu};
 use crate::membrane::incompressibility::Divergence;
 use crate::membrane::{
-    force_jacobian, Hyperelastic, JacobianTerm, MassMatrix, MembraneEnergy, PointDensity,
-    SchurPreconditioner, Sliding,
+    force_jacobian, Hyperelastic, JacobianTerm, MassMatrix, MembraneEnergy, SchurPreconditioner,
+    Sliding,
 };
 use crate::mesh::Point;
 use crate::stokes::StokesOperator;
@@ -140,19 +140,11 @@ impl Model {
         let w = 3 * n;
         self.quad.check_ctrl(x)?;
         let bilayer = self.bilayer_layer(state)?;
-        let mut terms: Vec<JacobianTerm> = Vec::new();
-        if let Some(h) = &bilayer {
-            terms.push(JacobianTerm::Local(h.as_ref() as &dyn PointDensity));
-        }
-        if let Some(h) = &self.helfrich {
-            terms.push(JacobianTerm::Local(h));
-        }
-        if let Some(h) = &self.cytoskeleton_elastic {
-            terms.push(JacobianTerm::Local(h));
-        }
-        if let Some(a) = &self.area {
-            terms.push(JacobianTerm::Global(a));
-        }
+        let terms: Vec<JacobianTerm> = self
+            .terms(bilayer.as_deref())
+            .into_iter()
+            .map(|t| t.jacobian)
+            .collect();
         let h = force_jacobian(&self.quad, &terms, x)?;
         let mass = Arc::new(MassMatrix::new(&self.quad, x)?);
         let lambda = self.params.viscosity_ratio;

@@ -41,6 +41,7 @@
 pub mod linearize;
 pub mod mobility;
 pub mod reference;
+pub mod terms;
 
 use std::sync::Arc;
 
@@ -778,37 +779,12 @@ impl Model {
     /// Energies of a state (no velocity).
     pub fn energies(&self, state: &State) -> Result<Energies, ModelError> {
         let x = &state.positions;
+        let bilayer = self.bilayer_layer(state)?;
         let mut e = Energies::default();
-        if let Some(h) = self.bilayer_layer(state)? {
-            e.bilayer_elastic = h.energy(x)?;
+        for t in self.terms(bilayer.as_deref()) {
+            e.add(t.group, t.energy.energy(x)?);
         }
-        if let Some(h) = &self.cytoskeleton_elastic {
-            e.cytoskeleton_elastic = h.energy(x)?;
-        }
-        if let Some(h) = &self.helfrich {
-            e.bending = h.energy(x)?;
-        }
-        if let Some(a) = &self.area {
-            e.area = a.energy(x)?;
-        }
-        e.total = e.bilayer_elastic + e.cytoskeleton_elastic + e.bending + e.area;
-        Ok(e)
-    }
-
-    /// The bilayer hyperelastic term with the reference of `state` (reference map if any).
-    fn bilayer_layer(
-        &self,
-        state: &State,
-    ) -> Result<Option<std::borrow::Cow<'_, Hyperelastic>>, ModelError> {
-        Ok(match (&self.bilayer_elastic, &state.bilayer_reference) {
-            (None, _) => None,
-            (Some(h), None) => Some(std::borrow::Cow::Borrowed(h)),
-            (Some(h), Some(r)) => {
-                let mut h = h.clone();
-                h.set_reference(r)?;
-                Some(std::borrow::Cow::Owned(h))
-            }
-        })
+        Ok(e.finish())
     }
 
     /// Forces, mass solve, Stokes, tension projection, sliding: the velocities of `state`
@@ -838,23 +814,17 @@ impl Model {
                 }
                 Ok(w)
             };
-        if let Some(h) = self.bilayer_layer(state)? {
-            energies.bilayer_elastic = add(h.as_ref(), &mut f_bl)?;
-        }
-        if let Some(h) = &self.helfrich {
-            energies.bending = add(h, &mut f_bl)?;
-        }
-        if let Some(a) = &self.area {
-            energies.area = add(a, &mut f_bl)?;
-        }
         let mut f_sc = vec![Point::zeros(); n];
-        if let Some(h) = &self.cytoskeleton_elastic {
-            energies.cytoskeleton_elastic = add(h, &mut f_sc)?;
+        let bilayer = self.bilayer_layer(state)?;
+        for t in self.terms(bilayer.as_deref()) {
+            let layer = if t.group.on_cytoskeleton() {
+                &mut f_sc
+            } else {
+                &mut f_bl
+            };
+            energies.add(t.group, add(t.energy, layer)?);
         }
-        energies.total = energies.bilayer_elastic
-            + energies.cytoskeleton_elastic
-            + energies.bending
-            + energies.area;
+        let energies = energies.finish();
         // Force densities q = M^-1 F.
         let q_bl = mass.solve(&f_bl);
         let q_sc = mass.solve(&f_sc);
