@@ -10,7 +10,15 @@ fn main() {
         let c = rbcflow::observe::lobes::area_centroid(&s.points, &s.triangles).unwrap();
         let r: Vec<f64> = s.points.iter().map(|p| (p - c).norm()).collect();
         let m = rbcflow::observe::lobes::persistent_maxima(&r, &s.triangles).unwrap();
-        let top: Vec<String> = m.iter().take(6).map(|x| format!("{:.3}", x.persistence)).collect();
-        println!("t* = {:6.2}: persistence of the maxima {}", s.time, top.join(" "));
+        let top: Vec<String> = m
+            .iter()
+            .take(6)
+            .map(|x| format!("{:.3}", x.persistence))
+            .collect();
+        println!(
+            "t* = {:6.2}: persistence of the maxima {}",
+            s.time,
+            top.join(" ")
+        );
     }
 }

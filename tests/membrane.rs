@@ -98,54 +98,97 @@ fn rms(quad: &MembraneQuadrature, ctrl: &[Point], coeffs: &[Point]) -> f64 {
     (num / area).sqrt()
 }
 
-/// All energy terms on the perturbed biconcave shape, in a state where each does work.
-fn all_parts(
-    shape: &Shape,
-    quad: &Arc<MembraneQuadrature>,
-    cur: &[Point],
-) -> Vec<Box<dyn MembraneEnergy>> {
-    let n = cur.len();
-    let mut rng = Xorshift::new(99);
-    let s = area::area(quad, cur, None).unwrap();
-    let v = area::volume(quad, cur, None).unwrap();
-    let gamma: Vec<f64> = (0..n).map(|_| rng.next_f64()).collect();
-    vec![
-        // Cytoskeleton-like (C = 2) and capsule-like (C = 80) Skalak.
-        Box::new(
-            Hyperelastic::new(
-                quad.clone(),
-                HyperelasticLaw::Skalak {
-                    shear_modulus: 1.0,
-                    area_ratio: 2.0,
-                },
-                &shape.control,
-            )
-            .unwrap(),
-        ),
-        Box::new(
-            Hyperelastic::new(
-                quad.clone(),
-                HyperelasticLaw::Skalak {
-                    shear_modulus: 1.0,
-                    area_ratio: 80.0,
-                },
-                &shape.control,
-            )
-            .unwrap(),
-        ),
-        Box::new(
-            Hyperelastic::new(
-                quad.clone(),
-                HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
-                &shape.control,
-            )
-            .unwrap(),
-        ),
-        Box::new(Helfrich::new(quad.clone(), 5e-3, 4.0).unwrap()),
-        Box::new(AreaConstraint::area(quad.clone(), 167.0, 0.98 * s).unwrap()),
-        Box::new(VolumeConstraint::volume(quad.clone(), 10.0, 0.97 * v).unwrap()),
-        Box::new(SurfaceTension::new(quad.clone(), &gamma).unwrap()),
-    ]
+/// A membrane term under test, as the linearisation sees it.
+enum TermUnderTest {
+    /// A density term (point Hessians).
+    Local(Box<dyn LocalTerm>),
+    /// A global constraint (local part and rank-one terms).
+    Global(GlobalConstraint),
+}
+
+/// A density term: an energy with point densities.
+trait LocalTerm: MembraneEnergy + PointDensity {}
+impl<T: MembraneEnergy + PointDensity> LocalTerm for T {}
+
+impl TermUnderTest {
+    fn energy(&self) -> &dyn MembraneEnergy {
+        match self {
+            TermUnderTest::Local(t) => t.as_ref(),
+            TermUnderTest::Global(g) => g,
+        }
+    }
+    fn jacobian(&self) -> JacobianTerm<'_> {
+        match self {
+            TermUnderTest::Local(t) => JacobianTerm::Local(t.as_ref()),
+            TermUnderTest::Global(g) => JacobianTerm::Global(g),
+        }
+    }
+}
+
+/// Builds a term on the shape `shape` (its reference) for the current surface `cur` (the
+/// constraints' targets are set off `cur`, so that each term does work).
+type Build = fn(&Shape, &Arc<MembraneQuadrature>, &[Point]) -> TermUnderTest;
+
+fn skalak(area_ratio: f64) -> HyperelasticLaw {
+    HyperelasticLaw::Skalak {
+        shear_modulus: 1.0,
+        area_ratio,
+    }
+}
+
+/// A hyperelastic term of `law` referred to the shape.
+fn hyperelastic(q: &Arc<MembraneQuadrature>, law: HyperelasticLaw, s: &Shape) -> TermUnderTest {
+    TermUnderTest::Local(Box::new(
+        Hyperelastic::new(q.clone(), law, &s.control).unwrap(),
+    ))
+}
+
+/// Each term gets its own named tests, so that a new term is covered by one line and a
+/// failing term does not hide the others: forces against central differences of the
+/// energy ([`check_forces`]), rigid-motion invariance ([`check_rigid`]), and the point
+/// Hessian of the linearisation against central differences of the forces
+/// ([`check_point_hessian`]). The laws' isotropic tension is
+/// `inflated_sphere_gives_analytic_tension_and_normal_load`.
+macro_rules! term_tests {
+    ($($name:ident => $build:expr;)*) => {$(
+        mod $name {
+            use super::*;
+            const BUILD: Build = $build;
+            #[test]
+            fn forces_are_the_derivative_of_the_energy() {
+                check_forces(stringify!($name), BUILD);
+            }
+            #[test]
+            fn rigid_motions_change_nothing() {
+                check_rigid(stringify!($name), BUILD);
+            }
+            #[test]
+            fn point_hessian_is_the_derivative_of_the_forces() {
+                check_point_hessian(stringify!($name), BUILD);
+            }
+        }
+    )*};
+}
+
+term_tests! {
+    // Cytoskeleton-like (C = 2) and capsule-like (C = 80) Skalak, neo-Hookean.
+    skalak_c2 => |s, q, _| hyperelastic(q, skalak(2.0), s);
+    skalak_c80 => |s, q, _| hyperelastic(q, skalak(80.0), s);
+    neo_hookean => |s, q, _| hyperelastic(q, HyperelasticLaw::NeoHookean { shear_modulus: 1.0 }, s);
+    helfrich => |_, q, _| TermUnderTest::Local(Box::new(Helfrich::new(q.clone(), 5e-3, 4.0).unwrap()));
+    area_penalty => |_, q, cur| {
+        let s = area::area(q, cur, None).unwrap();
+        TermUnderTest::Global(AreaConstraint::area(q.clone(), 167.0, 0.98 * s).unwrap())
+    };
+    volume_penalty => |_, q, cur| {
+        let v = area::volume(q, cur, None).unwrap();
+        TermUnderTest::Global(VolumeConstraint::volume(q.clone(), 10.0, 0.97 * v).unwrap())
+    };
+    surface_tension => |_, q, cur| {
+        let mut rng = Xorshift::new(99);
+        let gamma: Vec<f64> = (0..cur.len()).map(|_| rng.next_f64()).collect();
+        TermUnderTest::Local(Box::new(SurfaceTension::new(q.clone(), &gamma).unwrap()))
+    };
 }
 
 /// Every force is the exact derivative of its discrete energy, checked by central
@@ -159,98 +202,135 @@ fn all_parts(
 ///   relative to `max|F_i|`, bound 1e-6.
 ///
 /// Any wrong term in a gradient gives an O(1) error on the elements it touches.
-#[test]
-fn forces_match_finite_differences_of_energy() {
+fn check_forces(name: &str, build: Build) {
     let h = 1e-5;
     for level in [2, 3] {
         let (shape, quad, cur) = perturbed_biconcave(level, 7);
         // The stretched state of the hyperelastic terms: current = perturbed and scaled.
         let cur: Vec<Point> = cur.iter().map(|p| p * 1.05).collect();
         let mut rng = Xorshift::new(11);
-        for part in all_parts(&shape, &quad, &cur) {
-            let (_, f) = forces(part.as_ref(), &cur);
-            let fmax = max_norm(&f);
-            let fnorm = f.iter().map(|v| v.norm_squared()).sum::<f64>().sqrt();
-            let along: Vec<Point> = f.iter().map(|v| v / fmax).collect();
-            let main = directional_check(part.as_ref(), &cur, &along, h).unwrap();
-            let mut worst_random: f64 = 0.0;
-            for _ in 0..3 {
-                let dir = rng.points(cur.len());
-                let dnorm = dir.iter().map(|v| v.norm_squared()).sum::<f64>().sqrt();
-                let c = directional_check(part.as_ref(), &cur, &dir, h).unwrap();
-                worst_random = worst_random.max((c.numeric - c.analytic).abs() / (fnorm * dnorm));
-            }
-            let mut worst_node: f64 = 0.0;
-            for node in [0usize, 3 * cur.len() / 4] {
-                for c in 0..3 {
-                    let mut dir = vec![Point::zeros(); cur.len()];
-                    dir[node][c] = 1.0;
-                    let chk = directional_check(part.as_ref(), &cur, &dir, h).unwrap();
-                    worst_node = worst_node.max((chk.numeric - chk.analytic).abs() / fmax);
-                }
-            }
-            println!(
-                "level {level} {:12} along F: rel. error {:.2e}; random: {worst_random:.2e}; single node: {worst_node:.2e}",
-                part.name(),
-                main.rel_error
-            );
-            assert!(
-                main.rel_error < 1e-6,
-                "{} level {level}: {:e}",
-                part.name(),
-                main.rel_error
-            );
-            assert!(
-                worst_random < 1e-8,
-                "{} level {level}: {worst_random:e}",
-                part.name()
-            );
-            assert!(
-                worst_node < 1e-6,
-                "{} level {level}: {worst_node:e}",
-                part.name()
-            );
+        let term = build(&shape, &quad, &cur);
+        let part = term.energy();
+        let (_, f) = forces(part, &cur);
+        let fmax = max_norm(&f);
+        let fnorm = f.iter().map(|v| v.norm_squared()).sum::<f64>().sqrt();
+        let along: Vec<Point> = f.iter().map(|v| v / fmax).collect();
+        let main = directional_check(part, &cur, &along, h).unwrap();
+        let mut worst_random: f64 = 0.0;
+        for _ in 0..3 {
+            let dir = rng.points(cur.len());
+            let dnorm = dir.iter().map(|v| v.norm_squared()).sum::<f64>().sqrt();
+            let c = directional_check(part, &cur, &dir, h).unwrap();
+            worst_random = worst_random.max((c.numeric - c.analytic).abs() / (fnorm * dnorm));
         }
+        let mut worst_node: f64 = 0.0;
+        for node in [0usize, 3 * cur.len() / 4] {
+            for c in 0..3 {
+                let mut dir = vec![Point::zeros(); cur.len()];
+                dir[node][c] = 1.0;
+                let chk = directional_check(part, &cur, &dir, h).unwrap();
+                worst_node = worst_node.max((chk.numeric - chk.analytic).abs() / fmax);
+            }
+        }
+        println!(
+            "level {level} {name:15} along F: rel. error {:.2e}; random: {worst_random:.2e}; single node: {worst_node:.2e}",
+            main.rel_error
+        );
+        assert!(
+            main.rel_error < 1e-6,
+            "{name} level {level}: {:e}",
+            main.rel_error
+        );
+        assert!(
+            worst_random < 1e-8,
+            "{name} level {level}: {worst_random:e}"
+        );
+        assert!(worst_node < 1e-6, "{name} level {level}: {worst_node:e}");
     }
 }
 
 /// Rigid motions: the energy is unchanged, forces rotate with the body, and each force has
 /// zero resultant and zero torque (exact consequences of invariance of the discrete energy,
 /// so the bounds are rounding-level).
-#[test]
-fn rigid_motions_leave_energy_unchanged_and_forces_balanced() {
-    let level = 2;
-    let (shape, quad, cur) = perturbed_biconcave(level, 5);
+fn check_rigid(name: &str, build: Build) {
+    let (shape, quad, cur) = perturbed_biconcave(2, 5);
     let rot = Rotation3::from_scaled_axis(Vector3::new(0.3, -1.1, 0.7));
     let shift = Vector3::new(0.4, -2.0, 1.3);
     let moved: Vec<Point> = cur.iter().map(|p| rot * p + shift).collect();
-    for part in all_parts(&shape, &quad, &cur) {
-        let (w0, f0) = forces(part.as_ref(), &cur);
-        let (w1, f1) = forces(part.as_ref(), &moved);
-        let fscale: f64 = f0.iter().map(|f| f.norm()).sum();
-        let tscale: f64 = f0.iter().zip(&cur).map(|(f, x)| f.norm() * x.norm()).sum();
-        let resultant: Point = f0.iter().sum();
-        let torque: Point = cur.iter().zip(&f0).map(|(x, f)| x.cross(f)).sum();
-        let rot_err = f0
-            .iter()
-            .zip(&f1)
-            .map(|(a, b)| (rot * a - b).norm())
-            .fold(0.0, f64::max)
-            / max_norm(&f0);
-        println!(
-            "{:12} |dW|/W {:.1e}  |F(QX+t) - Q F(X)| {:.1e}  |sum F| {:.1e}  |sum x x F| {:.1e}",
-            part.name(),
-            ((w1 - w0) / w0).abs(),
-            rot_err,
-            resultant.norm() / fscale,
-            torque.norm() / tscale
-        );
-        assert!(((w1 - w0) / w0).abs() < 1e-12, "{}", part.name());
-        assert!(rot_err < 1e-10, "{}", part.name());
-        assert!(resultant.norm() / fscale < 1e-12, "{}", part.name());
-        assert!(torque.norm() / tscale < 1e-12, "{}", part.name());
+    let term = build(&shape, &quad, &cur);
+    let part = term.energy();
+    let (w0, f0) = forces(part, &cur);
+    let (w1, f1) = forces(part, &moved);
+    let fscale: f64 = f0.iter().map(|f| f.norm()).sum();
+    let tscale: f64 = f0.iter().zip(&cur).map(|(f, x)| f.norm() * x.norm()).sum();
+    let resultant: Point = f0.iter().sum();
+    let torque: Point = cur.iter().zip(&f0).map(|(x, f)| x.cross(f)).sum();
+    let rot_err = f0
+        .iter()
+        .zip(&f1)
+        .map(|(a, b)| (rot * a - b).norm())
+        .fold(0.0, f64::max)
+        / max_norm(&f0);
+    println!(
+        "{name:15} |dW|/W {:.1e}  |F(QX+t) - Q F(X)| {:.1e}  |sum F| {:.1e}  |sum x x F| {:.1e}",
+        ((w1 - w0) / w0).abs(),
+        rot_err,
+        resultant.norm() / fscale,
+        torque.norm() / tscale
+    );
+    assert!(((w1 - w0) / w0).abs() < 1e-12, "{name}");
+    assert!(rot_err < 1e-10, "{name}");
+    assert!(resultant.norm() / fscale < 1e-12, "{name}");
+    assert!(torque.norm() / tscale < 1e-12, "{name}");
+}
+
+/// The term's part of the linearisation `H = dF/dX` ([`force_jacobian`] of the term
+/// alone) against central differences of its forces (step 1e-6) along three random
+/// directions, levels 1 and 2: relative L2 error below 1e-6.
+fn check_point_hessian(name: &str, build: Build) {
+    for level in [1usize, 2] {
+        let (shape, quad, x) = perturbed_biconcave(level, 11);
+        let x: Vec<Point> = x.iter().map(|p| p * 1.05).collect();
+        let term = build(&shape, &quad, &x);
+        let h = force_jacobian(&quad, &[term.jacobian()], &x).unwrap();
+        let flat_forces = |y: &[Point]| -> Vec<f64> {
+            let (_, f) = forces(term.energy(), y);
+            f.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
+        };
+        let mut rng = Xorshift::new(5);
+        let mut worst = 0.0f64;
+        for _ in 0..3 {
+            let v = rng.points(x.len());
+            let d = 1e-6;
+            let plus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p + w * d).collect();
+            let minus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p - w * d).collect();
+            let fd: Vec<f64> = flat_forces(&plus)
+                .iter()
+                .zip(flat_forces(&minus))
+                .map(|(a, b)| (a - b) / (2.0 * d))
+                .collect();
+            let flat: Vec<f64> = v.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+            let hv = h.mul_vec(&flat);
+            let num = hv
+                .iter()
+                .zip(&fd)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>();
+            let den = fd.iter().map(|b| b * b).sum::<f64>();
+            worst = worst.max((num / den).sqrt());
+        }
+        println!("level {level} {name:15} |Hv - FD|/|FD| = {worst:.1e}");
+        assert!(worst < 1e-6, "{name} level {level}: {worst:e}");
     }
-    // A rigidly moved reference state carries no energy and no force.
+}
+
+/// A rigidly moved reference state carries no energy and no force.
+#[test]
+fn a_rigidly_moved_reference_carries_no_energy() {
+    let (_, quad, cur) = perturbed_biconcave(2, 5);
+    let rot = Rotation3::from_scaled_axis(Vector3::new(0.3, -1.1, 0.7));
+    let shift = Vector3::new(0.4, -2.0, 1.3);
+    let moved: Vec<Point> = cur.iter().map(|p| rot * p + shift).collect();
     for law in [
         HyperelasticLaw::Skalak {
             shear_modulus: 1.0,
