@@ -5,6 +5,7 @@ mod common;
 
 use std::f64::consts::PI;
 
+use common::reference::Table;
 use common::{element_samples, rate};
 use rbcflow::measures::Measures;
 use rbcflow::shapes::{Axis, EvansFung, Shape, ShapeKind, ShapeSpec};
@@ -42,6 +43,14 @@ fn sphere_area_volume_converge() {
     let hs: Vec<f64> = levels.iter().map(|&n| h(n)).collect();
     let (ra, rv) = (rate(&hs[2..], &ea[2..]), rate(&hs[2..], &ev[2..]));
     println!("measured rates (levels 3-5): area {ra:.2}, volume {rv:.2}");
+    let mut t = Table::new(
+        "sphere-measures",
+        &["quantity", "level 1", "2", "3", "4", "5", "rate (3-5)"],
+        1e-6,
+    );
+    t.row("sphere area rel. error", &[ea.clone(), vec![ra]].concat());
+    t.row("sphere volume rel. error", &[ev.clone(), vec![rv]].concat());
+    t.check();
     assert!(ra > 3.5 && rv > 3.5, "rates {ra} {rv}");
     assert!(
         ea[2] < 1e-3 && ev[2] < 1e-3,
@@ -94,6 +103,21 @@ fn sphere_mean_curvature_converges_and_is_bounded_at_valence_5() {
     let hs: Vec<f64> = levels.iter().map(|&n| h(n)).collect();
     let (r_rms, r_far) = (rate(&hs, &rms), rate(&hs[1..], &far[1..]));
     println!("rates: RMS {r_rms:.2}, far max {r_far:.2}");
+    let mut t = Table::new(
+        "sphere-mean-curvature",
+        &["quantity", "level 2", "3", "4", "5", "rate"],
+        1e-6,
+    );
+    t.row("sphere H RMS error", &[rms.clone(), vec![r_rms]].concat());
+    t.row(
+        "sphere max H error, > 0.3 from valence 5 (rate 3-5)",
+        &[far.clone(), vec![r_far]].concat(),
+    );
+    t.row(
+        "sphere max H error anywhere",
+        &[all.clone(), vec![rate(&hs, &all)]].concat(),
+    );
+    t.check();
     assert!(r_rms > 0.8, "RMS rate {r_rms}");
     assert!(r_far > 1.5, "far-field rate {r_far}");
     assert!(all.iter().all(|&e| e < 0.021), "largest errors {all:?}");
