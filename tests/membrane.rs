@@ -19,6 +19,10 @@ use rbcflow::Point;
 
 use common::build;
 
+/// A law added in one file (`examples/evans_law.rs`), tested like the built-in ones.
+#[path = "../examples/evans_law.rs"]
+mod evans_law;
+
 /// The biconcave shape with every control point displaced by up to 0.02 per component
 /// (about 10% of the level-3 control spacing), deterministic.
 fn perturbed_biconcave(level: usize, seed: u64) -> (Shape, Arc<MembraneQuadrature>, Vec<Point>) {
@@ -136,6 +140,12 @@ fn skalak(area_ratio: f64) -> HyperelasticLaw {
     }
 }
 
+/// The example law with `G = 1`, `K = 10` (a cytoskeleton-like area modulus).
+const EVANS: evans_law::Evans = evans_law::Evans {
+    shear_modulus: 1.0,
+    area_modulus: 10.0,
+};
+
 /// A hyperelastic term of `law` referred to the shape.
 fn hyperelastic(q: &Arc<MembraneQuadrature>, law: HyperelasticLaw, s: &Shape) -> TermUnderTest {
     TermUnderTest::Local(Box::new(
@@ -175,6 +185,9 @@ term_tests! {
     skalak_c2 => |s, q, _| hyperelastic(q, skalak(2.0), s);
     skalak_c80 => |s, q, _| hyperelastic(q, skalak(80.0), s);
     neo_hookean => |s, q, _| hyperelastic(q, HyperelasticLaw::NeoHookean { shear_modulus: 1.0 }, s);
+    evans => |s, q, _| TermUnderTest::Local(Box::new(
+        Hyperelastic::with_law(q.clone(), Arc::new(EVANS), &s.control).unwrap(),
+    ));
     helfrich => |_, q, _| TermUnderTest::Local(Box::new(Helfrich::new(q.clone(), 5e-3, 4.0).unwrap()));
     area_penalty => |_, q, cur| {
         let s = area::area(q, cur, None).unwrap();
@@ -377,13 +390,18 @@ fn inflated_sphere_gives_analytic_tension_and_normal_load() {
         },
         HyperelasticLaw::NeoHookean { shear_modulus: 1.0 },
     ];
+    let laws: Vec<Arc<dyn StrainEnergy>> = laws
+        .into_iter()
+        .map(|l| Arc::new(l) as Arc<dyn StrainEnergy>)
+        .chain([Arc::new(EVANS) as Arc<dyn StrainEnergy>])
+        .collect();
     for law in laws {
         let mut l2 = Vec::new();
         for level in [2, 3] {
             let (shape, quad) = build(ShapeKind::Sphere, level);
             let s0 = area::area(&quad, &shape.control, None).unwrap();
             for s in [1.1, 0.95] {
-                let e = Hyperelastic::new(quad.clone(), law, &shape.control).unwrap();
+                let e = Hyperelastic::with_law(quad.clone(), law.clone(), &shape.control).unwrap();
                 let cur: Vec<Point> = shape.control.iter().map(|p| p * s).collect();
                 let (w, f) = forces(&e, &cur);
                 let t = law.isotropic_tension(s);

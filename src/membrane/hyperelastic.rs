@@ -62,7 +62,26 @@ use super::{
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
 
-/// A strain-energy function of the two invariants.
+/// A strain-energy function `w(I1, I2)` per unit reference area: what a hyperelastic
+/// law provides ([`Hyperelastic::with_law`] takes any). A new law is one implementation of
+/// this trait (`examples/evans_law.rs` is one, tested in `tests/membrane.rs`); to make it
+/// selectable in scene files it also becomes a variant of [`HyperelasticLaw`].
+pub trait StrainEnergy: Send + Sync + std::fmt::Debug {
+    /// Short name ("skalak", ...).
+    fn name(&self) -> &'static str;
+    /// `(w, dw/dI1, dw/dI2)` at `(I1, I2)`.
+    fn density(&self, i1: f64, i2: f64) -> (f64, f64, f64);
+    /// The Cauchy tension `T(s)` under the isotropic stretch `s` (`T = (1/s) dw/dlambda1`
+    /// at `lambda1 = lambda2 = s`): the law's analytic check on an inflated sphere.
+    fn isotropic_tension(&self, s: f64) -> f64;
+    /// Energy per reference area under principal stretches `(l1, l2)`.
+    fn density_from_stretches(&self, l1: f64, l2: f64) -> f64 {
+        let (a, b) = (l1 * l1, l2 * l2);
+        self.density(a + b - 2.0, a * b - 1.0).0
+    }
+}
+
+/// The built-in strain-energy functions of the two invariants (the laws a scene names).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "law", rename_all = "kebab-case")]
 pub enum HyperelasticLaw {
@@ -96,10 +115,12 @@ impl HyperelasticLaw {
             }
         }
     }
+}
 
+impl StrainEnergy for HyperelasticLaw {
     /// `(w, dw/dI1, dw/dI2)` at `(I1, I2)`.
     #[inline]
-    pub fn density(&self, i1: f64, i2: f64) -> (f64, f64, f64) {
+    fn density(&self, i1: f64, i2: f64) -> (f64, f64, f64) {
         match *self {
             HyperelasticLaw::Skalak {
                 shear_modulus: g,
@@ -120,14 +141,8 @@ impl HyperelasticLaw {
         }
     }
 
-    /// Energy per reference area under principal stretches `(l1, l2)`.
-    pub fn density_from_stretches(&self, l1: f64, l2: f64) -> f64 {
-        let (a, b) = (l1 * l1, l2 * l2);
-        self.density(a + b - 2.0, a * b - 1.0).0
-    }
-
     /// Cauchy tension `T(s)` under the isotropic stretch `s` (see the module documentation).
-    pub fn isotropic_tension(&self, s: f64) -> f64 {
+    fn isotropic_tension(&self, s: f64) -> f64 {
         let s2 = s * s;
         match *self {
             HyperelasticLaw::Skalak {
@@ -162,7 +177,7 @@ struct RefPoint {
 #[derive(Clone, Debug)]
 pub struct Hyperelastic {
     quad: Arc<MembraneQuadrature>,
-    law: HyperelasticLaw,
+    law: Arc<dyn StrainEnergy>,
     reference: Vec<RefPoint>,
 }
 
@@ -174,6 +189,16 @@ impl Hyperelastic {
         reference: &[Point],
     ) -> Result<Self, MembraneError> {
         law.validate()?;
+        Self::with_law(quad, Arc::new(law), reference)
+    }
+
+    /// Builds the term with any strain-energy function (its parameters checked by whoever
+    /// built it).
+    pub fn with_law(
+        quad: Arc<MembraneQuadrature>,
+        law: Arc<dyn StrainEnergy>,
+        reference: &[Point],
+    ) -> Result<Self, MembraneError> {
         let mut s = Self {
             quad,
             law,
@@ -215,8 +240,8 @@ impl Hyperelastic {
     }
 
     /// The law.
-    pub fn law(&self) -> HyperelasticLaw {
-        self.law
+    pub fn law(&self) -> &dyn StrainEnergy {
+        self.law.as_ref()
     }
 
     /// Local area ratio `sqrt(det A / det A0) = lambda1 lambda2` at every quadrature point

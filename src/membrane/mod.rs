@@ -65,7 +65,7 @@ use crate::tabulate::{QuadPoint, QuadratureParams, Tabulation};
 
 pub use area::{AreaConstraint, GlobalConstraint, GlobalMeasure, SurfaceTension, VolumeConstraint};
 pub use helfrich::Helfrich;
-pub use hyperelastic::{Hyperelastic, HyperelasticLaw};
+pub use hyperelastic::{Hyperelastic, HyperelasticLaw, StrainEnergy};
 pub use incompressibility::{
     Divergence, SchurPreconditioner, TensionParams, TensionSolution, TensionSolver,
 };
