@@ -5,6 +5,7 @@ mod common;
 use std::f64::consts::PI;
 
 use common::rate;
+use common::reference::Table;
 use rbcflow::mesh::Point;
 use rbcflow::shapes::{Axis, Shape, ShapeKind, ShapeSpec};
 use rbcflow::stokes::{BackgroundFlow, SolveMethod, StokesParams, StokesSolver};
@@ -33,67 +34,94 @@ fn max_norm(v: &[Point]) -> f64 {
     v.iter().map(|p| p.norm()).fold(0.0, f64::max)
 }
 
-/// `PV int T.n dS = -4 pi I` at every collocation point, with the operator's quadrature.
+/// The errors against exact solutions on the sphere at levels 1-3, with their rates, in one
+/// table (`tests/references/stokes-sphere.json`, docs/design.md "Stokes boundary integral
+/// solver"):
+/// - `PV int T.n dS = -4 pi I` at every collocation point, with the operator's quadrature;
+/// - the single layer of the normal vanishes on a closed surface (scale: the single layer
+///   of a unit density, 2/3);
+/// - a sphere under the uniform traction 3U/(2a) translates with U (lambda = 1);
+/// - Hadamard-Rybczynski: a spherical drop of radius a and viscosity ratio lambda, on which
+///   the membrane exerts the force density (3/(4 pi a^3)) (F.x) n (net force F), has normal
+///   surface velocity U.n with U = F (1 + lambda)/(2 pi a (2 + 3 lambda)).
 #[test]
-fn stresslet_identity_on_the_sphere() {
-    let mut errs = Vec::new();
-    for level in [1, 2, 3] {
-        let s = sphere(level);
-        let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
-        let flux = solver.stresslet_flux(&s.control);
-        let err = flux
-            .iter()
-            .map(|m| (m + nalgebra::Matrix3::identity() * 4.0 * PI).norm() / (4.0 * PI))
-            .fold(0.0, f64::max);
-        println!("level {level}: max |int T.n dS + 4 pi I| / 4 pi = {err:.2e}");
-        errs.push(err);
-    }
-    assert!(errs[2] < errs[0] && errs[2] < 1e-3, "{errs:?}");
-}
-
-/// The single layer of the normal vanishes on a closed surface.
-#[test]
-fn single_layer_of_the_normal_vanishes() {
-    let mut errs = Vec::new();
-    for level in [1, 2, 3] {
-        let s = sphere(level);
-        let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
-        let op = solver.operator(&s.control, 1.0).unwrap();
-        let q = coefficients(&s, |_, n| *n);
-        let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
-        // Scale: the single layer of a unit density is of order a/(8 pi) * 16 pi/3 = 2/3.
-        let err = max_norm(&v.collocation) / (2.0 / 3.0);
-        println!("level {level}: max |S n| relative = {err:.2e}");
-        errs.push(err);
-    }
-    let r = rate(&[0.5, 0.25, 0.125], &errs);
-    println!("rate {r:.2}");
-    assert!(errs[2] < 1e-3 && r > 1.5, "{errs:?}");
-}
-
-/// A sphere under the uniform traction 3U/(2a) translates with U (single layer, lambda = 1).
-#[test]
-fn translating_sphere_moves_with_u() {
+fn exact_sphere_solutions_converge() {
+    let hs = [0.5, 0.25, 0.125];
+    let mut table = Table::new(
+        "stokes-sphere",
+        &[
+            "test (max error, relative)",
+            "level 1",
+            "level 2",
+            "level 3",
+            "rate",
+        ],
+        1e-6,
+    );
+    let mut add = |name: &str, errs: &[f64]| {
+        let r = rate(&hs, errs);
+        println!("{name}: {errs:?}, rate {r:.2}");
+        table.row(name, &[errs.to_vec(), vec![r]].concat());
+        r
+    };
+    let (mut flux, mut sn, mut tr) = (Vec::new(), Vec::new(), Vec::new());
     let u = Point::new(0.3, -0.2, 1.0);
-    let mut errs = Vec::new();
     for level in [1, 2, 3] {
         let s = sphere(level);
         let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+        flux.push(
+            solver
+                .stresslet_flux(&s.control)
+                .iter()
+                .map(|m| (m + nalgebra::Matrix3::identity() * 4.0 * PI).norm() / (4.0 * PI))
+                .fold(0.0, f64::max),
+        );
         let op = solver.operator(&s.control, 1.0).unwrap();
-        let q = coefficients(&s, |_, _| u * 1.5);
-        let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
-        let err = v
-            .collocation
-            .iter()
-            .map(|w| (w - u).norm())
-            .fold(0.0, f64::max)
-            / u.norm();
-        println!("level {level}: max |u - U|/|U| = {err:.2e}");
-        errs.push(err);
+        let v = op
+            .velocity(&coefficients(&s, |_, n| *n), &BackgroundFlow::None)
+            .unwrap();
+        sn.push(max_norm(&v.collocation) / (2.0 / 3.0));
+        let v = op
+            .velocity(&coefficients(&s, |_, _| u * 1.5), &BackgroundFlow::None)
+            .unwrap();
+        tr.push(
+            v.collocation
+                .iter()
+                .map(|w| (w - u).norm())
+                .fold(0.0, f64::max)
+                / u.norm(),
+        );
     }
-    let r = rate(&[0.5, 0.25, 0.125], &errs);
-    println!("rate {r:.2}");
-    assert!(errs[2] < 1e-3 && r > 1.5, "{errs:?}");
+    add("`int T.n dS + 4 pi I`", &flux);
+    assert!(flux[2] < flux[0] && flux[2] < 1e-3, "{flux:?}");
+    let r = add("single layer of the normal", &sn);
+    assert!(sn[2] < 1e-3 && r > 1.5, "{sn:?}");
+    let r = add("translating sphere, u", &tr);
+    assert!(tr[2] < 1e-3 && r > 1.5, "{tr:?}");
+    let force = Point::new(0.0, 0.0, 1.0);
+    for lambda in [0.1, 1.0, 5.0] {
+        let mut errs = Vec::new();
+        for level in [1, 2, 3] {
+            let s = sphere(level);
+            let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+            let op = solver.operator(&s.control, lambda).unwrap();
+            let q = coefficients(&s, |x, n| n * (3.0 / (4.0 * PI) * force.dot(x)));
+            let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
+            let ud = force * ((1.0 + lambda) / (2.0 * PI * (2.0 + 3.0 * lambda)));
+            let normals = s.surface.limit().normals(&s.control);
+            errs.push(
+                v.collocation
+                    .iter()
+                    .zip(&normals)
+                    .map(|(w, n)| (w.dot(n) - ud.dot(n)).abs())
+                    .fold(0.0, f64::max)
+                    / ud.norm(),
+            );
+        }
+        let r = add(&format!("drop, lambda = {lambda}, u.n"), &errs);
+        assert!(errs[2] < 1e-3 && r > 1.5, "lambda {lambda}: {errs:?}");
+    }
+    table.check();
 }
 
 /// A force-free membrane of any viscosity ratio is carried by a uniform flow and by a rigid
@@ -130,39 +158,6 @@ fn rigid_motions_carry_a_force_free_membrane() {
             println!("lambda {lambda}, {flow:?}: max error {err:.2e}");
             assert!(err < 1e-10, "{err}");
         }
-    }
-}
-
-/// Hadamard-Rybczynski: a spherical drop of radius a and viscosity ratio lambda, on which the
-/// membrane exerts the force density (3/(4 pi a^3)) (F.x) n (net force F), has normal surface
-/// velocity U.n with U = F (1 + lambda)/(2 pi a (2 + 3 lambda)).
-#[test]
-fn hadamard_rybczynski_drop() {
-    let force = Point::new(0.0, 0.0, 1.0);
-    println!("lambda  level  max |u.n - U.n|/|U|");
-    for lambda in [0.1, 1.0, 5.0] {
-        let mut errs = Vec::new();
-        for level in [1, 2, 3] {
-            let s = sphere(level);
-            let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
-            let op = solver.operator(&s.control, lambda).unwrap();
-            let q = coefficients(&s, |x, n| n * (3.0 / (4.0 * PI) * force.dot(x)));
-            let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
-            let u = force * ((1.0 + lambda) / (2.0 * PI * (2.0 + 3.0 * lambda)));
-            let normals = s.surface.limit().normals(&s.control);
-            let err = v
-                .collocation
-                .iter()
-                .zip(&normals)
-                .map(|(w, n)| (w.dot(n) - u.dot(n)).abs())
-                .fold(0.0, f64::max)
-                / u.norm();
-            println!("{lambda:6}  {level:5}  {err:.3e}");
-            errs.push(err);
-        }
-        let r = rate(&[0.5, 0.25, 0.125], &errs);
-        println!("lambda {lambda}: rate {r:.2}");
-        assert!(errs[2] < 1e-3 && r > 1.5, "lambda {lambda}: {errs:?}");
     }
 }
 
