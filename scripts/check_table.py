@@ -11,7 +11,7 @@ p = tomllib.loads((root / "pipeline.toml").read_text())
 rows = ["| study | check | paper line | expectation | ci | quick | paper |",
         "|---|---|---|---|---|---|---|"]
 for study in p["pipeline"]["studies"]:
-    for c in p["studies"][study].get("checks", []):
+    for c in p["studies"].get(study, {}).get("checks", []):  # the tradeoff has none
         marks = " | ".join("x" if pr in c["profiles"] else "" for pr in ("ci", "quick", "paper"))
         rows.append(f"| {study} | `{c['id']}` | L{c['line']} | {c['expectation']} | {marks} |")
 readme = root / "README.md"
