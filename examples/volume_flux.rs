@@ -57,20 +57,31 @@ fn main() {
             format!("{text}\n[numerics]\n{numerics}")
         };
         if refine {
-            scene_text = scene_text.replace(&format!("level = {coarse}"), &format!("level = {}", coarse + 1));
+            scene_text = scene_text.replace(
+                &format!("level = {coarse}"),
+                &format!("level = {}", coarse + 1),
+            );
         }
         let state = if refine { &fine } else { &state };
         let scene = Scene::from_toml(&scene_text).unwrap().resolve().unwrap();
         let p = prepare(&scene).unwrap();
         if refine {
-            assert_eq!(p.shape.surface.mesh().triangles(), fine_mesh.triangles(), "subdivided mesh");
+            assert_eq!(
+                p.shape.surface.mesh().triangles(),
+                fine_mesh.triangles(),
+                "subdivided mesh"
+            );
         }
         let quad = p.model.quadrature().clone();
         let mut w = vec![Point::zeros(); state.positions.len()];
         let vol = rbcflow::membrane::area::volume(&quad, &state.positions, Some(&mut w)).unwrap();
         let ev = p.model.evaluate(state).unwrap();
         let rate = |u: &[Point]| u.iter().zip(&w).map(|(a, b)| a.dot(b)).sum::<f64>() / vol;
-        let vmax = ev.bilayer_velocity.iter().map(|u| u.norm()).fold(0.0, f64::max);
+        let vmax = ev
+            .bilayer_velocity
+            .iter()
+            .map(|u| u.norm())
+            .fold(0.0, f64::max);
         println!(
             "{name:26} (1/V) dV/dt: mesh {:+.3e}, lipid {:+.3e}; max |v| {vmax:.3}",
             rate(&ev.mesh_velocity),

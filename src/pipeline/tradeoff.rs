@@ -560,81 +560,102 @@ pub fn markdown(spec: &TradeoffSpec, results: &[StudyTradeoff], figures: &[Strin
     s
 }
 
-/// Colours of the observables, in order.
-const OBSERVABLE_COLORS: [crate::plot::Rgb; 6] = [
+/// Colours of the settings, in the order of `[[tradeoff.settings]]`.
+const SETTING_COLORS: [crate::plot::Rgb; 8] = [
     crate::plot::Rgb(0, 0, 255),
     crate::plot::Rgb(255, 0, 0),
     crate::plot::Rgb(65, 171, 93),
     crate::plot::Rgb(0, 0, 0),
     crate::plot::Rgb(230, 140, 0),
     crate::plot::Rgb(140, 60, 170),
+    crate::plot::Rgb(0, 170, 200),
+    crate::plot::Rgb(200, 60, 140),
 ];
 
 /// `tradeoff-STUDY.png` and `.svg` in `dir`: one panel per observable, its error against
-/// the wall time of the setting's runs (log-log), one point per setting, the Pareto
-/// front joined, and each setting's cost marked by a labelled vertical line. Points of
-/// error 0 (the reference, or a categorical observable that agrees) cannot be drawn on a
-/// log axis and are left to the table.
+/// the wall time of the setting's runs (log-log), one point per setting in the setting's
+/// colour (the legend of the first panel), the Pareto front dashed. Points of error 0 (the
+/// reference, or a categorical observable that agrees) cannot be drawn on a log axis and
+/// are left to the table.
 pub fn render(
     spec: &TradeoffSpec,
     results: &[StudyTradeoff],
     dir: &std::path::Path,
     note: &str,
 ) -> Vec<super::figures::FigureOutcome> {
-    use crate::plot::{colors, Axis, Figure, Panel, RefLine, Series};
+    use crate::plot::{colors, Axis, Figure, Panel, Series};
     let mut out = Vec::new();
     for st in results {
         let id = format!("tradeoff-{}", st.study);
+        let reference_label = st
+            .settings
+            .iter()
+            .find(|r| Some(&r.setting) == st.reference.as_ref())
+            .map(|r| r.label.clone())
+            .unwrap_or_else(|| "none".into());
         let mut outcome = super::figures::FigureOutcome {
             id: id.clone(),
             title: format!("Error against cost, study {}", st.study),
             caption: format!(
-                "Error of each observable against the finest setting run ({}), against the summed wall time of the setting's cases; dashed grey lines: the cost of each setting; joined points: the Pareto front. {}",
-                st.reference.as_deref().unwrap_or("none"),
+                "Error of each observable against the finest setting run ({reference_label}; error 0, not drawn), against the summed wall time of the setting's cases, one colour per setting; dashed: the Pareto front. {}",
                 spec.caption
             ),
             files: Vec::new(),
-            missing: st
-                .settings
-                .iter()
-                .flat_map(|r| r.missing.iter().map(|m| format!("{m}@{}", r.setting)))
-                .collect(),
+            // Drawn with the settings that are complete; the others are named in the caption
+            // (a trade-off fills in setting by setting).
+            missing: Vec::new(),
             error: None,
         };
+        let pending: Vec<&str> = st
+            .settings
+            .iter()
+            .filter(|r| !r.complete)
+            .map(|r| r.label.as_str())
+            .collect();
+        if !pending.is_empty() {
+            outcome.caption += &format!(" Not yet in the cache: {}.", pending.join(", "));
+        }
         if st.reference.is_none() {
             outcome.error = Some("no reference setting has all its cases in the cache".into());
             out.push(outcome);
             continue;
         }
         let mut panels = Vec::new();
-        for (m, o) in st.observables.iter().enumerate() {
-            let color = OBSERVABLE_COLORS[m % OBSERVABLE_COLORS.len()];
-            let pts: Vec<(f64, f64)> = st
+        for o in &st.observables {
+            let pts: Vec<(usize, (f64, f64))> = st
                 .settings
                 .iter()
-                .map(|r| {
+                .enumerate()
+                .map(|(k, r)| {
                     (
-                        r.wall_s,
-                        r.errors.get(o).copied().flatten().unwrap_or(f64::NAN),
+                        k,
+                        (
+                            r.wall_s,
+                            r.errors.get(o).copied().flatten().unwrap_or(f64::NAN),
+                        ),
                     )
                 })
-                .filter(|&(c, e)| c > 0.0 && e > 0.0 && c.is_finite() && e.is_finite())
+                .filter(|&(_, (c, e))| c > 0.0 && e > 0.0 && c.is_finite() && e.is_finite())
                 .collect();
             if pts.is_empty() {
                 continue;
             }
-            let front: Vec<(f64, f64)> = pareto_front(&pts).into_iter().map(|i| pts[i]).collect();
+            let xy: Vec<(f64, f64)> = pts.iter().map(|p| p.1).collect();
+            let front: Vec<(f64, f64)> = pareto_front(&xy).into_iter().map(|i| xy[i]).collect();
             let mut panel = Panel::new(Axis::log("wall time of the runs (s)"), Axis::log("error"))
                 .title(o.clone())
-                .series(Series::points(color, pts))
-                .series(Series::line_points(color, front));
-            for r in st.settings.iter().filter(|r| r.complete && r.wall_s > 0.0) {
-                let label = if Some(&r.setting) == st.reference.as_ref() {
-                    format!("{} (reference)", r.label)
-                } else {
-                    r.label.clone()
-                };
-                panel = panel.ref_line(RefLine::vertical(r.wall_s, colors::GREY).label(label));
+                .series(Series::dashed(colors::GREY, front));
+            for (k, p) in &pts {
+                // The setting's place in [[tradeoff.settings]]: one colour per setting in
+                // every figure.
+                let g = spec
+                    .settings
+                    .iter()
+                    .position(|x| x.name == st.settings[*k].setting)
+                    .unwrap_or(*k);
+                let color = SETTING_COLORS[g % SETTING_COLORS.len()];
+                panel =
+                    panel.series(Series::points(color, [*p]).label(st.settings[*k].label.clone()));
             }
             panels.push(panel);
         }
@@ -643,10 +664,14 @@ pub fn render(
             out.push(outcome);
             continue;
         }
+        panels[0].legend = true;
         let cols = panels.len().min(3);
         let rows = panels.len().div_ceil(cols);
         let mut fig = Figure::new(rows, cols)
-            .title(format!("{}: {}", spec.title, st.study))
+            .title(format!(
+                "{}: {} (reference {reference_label})",
+                spec.title, st.study
+            ))
             .caption_note(note.to_string())
             .panel_size(520, 400);
         for p in panels {
