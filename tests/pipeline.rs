@@ -119,6 +119,14 @@ fn run_then_cached_rerun_figures_and_checks() {
         report
     );
 
+    // `figures` from the cache writes the same report.
+    let f2 = env.run(&["figures"]);
+    assert_eq!(f2.status.code(), Some(0), "{}", text(&f2));
+    assert_eq!(
+        std::fs::read_to_string(figs.join("REPORT.md")).unwrap(),
+        report
+    );
+
     // `check` from the cache: exit 0, nothing computed.
     let c2 = env.run(&["check"]);
     assert_eq!(c2.status.code(), Some(0), "{}", text(&c2));

@@ -708,12 +708,14 @@ fn schematics(dir: &Path) -> Vec<FigureOutcome> {
     out
 }
 
-/// `rbcflow figures`: re-renders from the cache only (never runs a case).
+/// `rbcflow figures`: re-renders from the cache only (never runs a case), and writes the
+/// report of what the cache holds.
 pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
-    let (mut out, _, _, _) = evaluate_all(p, o, true, false)?;
+    let (mut out, states, tradeoff_section, _) = evaluate_all(p, o, true, false)?;
     if o.studies.is_empty() {
         out.figures.extend(schematics(&o.figures));
     }
+    report::write(p, o, &states, &out.rows, &out.figures, tradeoff_section.as_deref())?;
     Ok(out)
 }
 
