@@ -715,7 +715,14 @@ pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
     if o.studies.is_empty() {
         out.figures.extend(schematics(&o.figures));
     }
-    report::write(p, o, &states, &out.rows, &out.figures, tradeoff_section.as_deref())?;
+    report::write(
+        p,
+        o,
+        &states,
+        &out.rows,
+        &out.figures,
+        tradeoff_section.as_deref(),
+    )?;
     Ok(out)
 }
 

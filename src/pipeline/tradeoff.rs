@@ -19,7 +19,9 @@
 //!   categorical observable (a regime) has error 0 when it equals the reference's, 1
 //!   otherwise;
 //! - every check of the study is evaluated with the setting's cases, and compared with
-//!   its verdict at the reference.
+//!   its verdict at the reference;
+//! - a setting with a failed run (a numerical failure cached as a result) has no values:
+//!   a truncated run's averages do not measure the flow; its cost still counts.
 //!
 //! The Pareto front of a set of (cost, error) points is the set of points that no other
 //! point beats in both (cost no larger and error no larger, one of them smaller).
@@ -248,6 +250,9 @@ pub struct SettingResult {
     /// Every case of the setting is in the cache.
     pub complete: bool,
     pub missing: Vec<String>,
+    /// Cases whose run stopped on a numerical failure (with the reason): the setting has
+    /// no values (a truncated run's averages are not measurements of the flow).
+    pub failed: Vec<String>,
     /// Sum of the recorded wall seconds of the cached cases.
     pub wall_s: f64,
     /// The observables' values (`None`: missing or undetermined).
@@ -364,7 +369,17 @@ pub fn measure(
                 .map(|c| c.name.clone())
                 .collect();
             let wall_s = st.manifests.values().map(|m| m.wall_s).sum();
-            let vals: Vec<Value> = exprs.iter().map(|e| evaluate_observable(e, st)).collect();
+            let failed: Vec<String> = st
+                .manifests
+                .iter()
+                .filter(|(_, m)| m.status == "failed")
+                .map(|(n, m)| format!("{n} ({})", m.error.as_deref().unwrap_or("failed")))
+                .collect();
+            let vals: Vec<Value> = if failed.is_empty() {
+                exprs.iter().map(|e| evaluate_observable(e, st)).collect()
+            } else {
+                vec![Value::Unknown; exprs.len()]
+            };
             let verdicts = study
                 .checks
                 .iter()
@@ -378,6 +393,7 @@ pub fn measure(
                 label: spec.label(s),
                 complete: missing.is_empty(),
                 missing,
+                failed,
                 wall_s,
                 values: ts
                     .observables
@@ -395,7 +411,7 @@ pub fn measure(
         }
         let reference = ts.reference.iter().find_map(|r| {
             let k = ts.settings.iter().position(|s| s == r)?;
-            results[k].complete.then_some(k)
+            (results[k].complete && results[k].failed.is_empty()).then_some(k)
         });
         if let Some(k) = reference {
             for (j, res) in results.iter_mut().enumerate() {
@@ -416,6 +432,10 @@ pub fn measure(
         });
     }
     out
+}
+
+fn escape_cell(s: &str) -> String {
+    s.replace('|', "\\|")
 }
 
 fn cell(v: Option<f64>) -> String {
@@ -459,10 +479,12 @@ pub fn markdown(spec: &TradeoffSpec, results: &[StudyTradeoff], figures: &[Strin
                 s,
                 "| {} | {} | {} |",
                 r.label,
-                if r.complete {
-                    "all cached".to_string()
-                } else {
+                if !r.complete {
                     format!("missing: {}", r.missing.join(", "))
+                } else if !r.failed.is_empty() {
+                    format!("failed: {}", escape_cell(&r.failed.join("; ")))
+                } else {
+                    "all cached".to_string()
                 },
                 if r.complete {
                     super::fmt_duration(r.wall_s)
@@ -614,6 +636,15 @@ pub fn render(
             .collect();
         if !pending.is_empty() {
             outcome.caption += &format!(" Not yet in the cache: {}.", pending.join(", "));
+        }
+        let failed: Vec<&str> = st
+            .settings
+            .iter()
+            .filter(|r| !r.failed.is_empty())
+            .map(|r| r.label.as_str())
+            .collect();
+        if !failed.is_empty() {
+            outcome.caption += &format!(" Runs failed (no values): {}.", failed.join(", "));
         }
         if st.reference.is_none() {
             outcome.error = Some("no reference setting has all its cases in the cache".into());
