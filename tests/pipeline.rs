@@ -533,7 +533,7 @@ observables = [
     // `list` names each setting's case; `case` runs one (what a Slurm task calls).
     let l = env.run(&["list", "--study", "tradeoff"]);
     assert!(
-        String::from_utf8_lossy(&l.stdout).contains("tiny.a@coarse"),
+        String::from_utf8_lossy(&l.stdout).contains("tiny/a@coarse"),
         "{}",
         text(&l)
     );

@@ -173,8 +173,9 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
     );
     for (study, cases) in resolve(p, o)? {
         s += &format!("\n{study}: {}\n", study_title(p, &study)?);
+        // A trade-off case by its id, which `rbcflow case` takes.
         let name_of = |c: &CaseDef| match &c.variant {
-            Some(v) => format!("{}.{}@{v}", c.study, c.name),
+            Some(_) => c.id(),
             None => c.name.clone(),
         };
         let w = cases
