@@ -297,6 +297,34 @@ fn check_rigid(name: &str, build: Build) {
     assert!(torque.norm() / tscale < 1e-12, "{name}");
 }
 
+/// The largest relative L2 error of `H v` against central differences (step 1e-6) of the
+/// flat forces `f` along three random directions `v` at `x`.
+fn hessian_error(h: &ForceJacobian, x: &[Point], f: impl Fn(&[Point]) -> Vec<f64>) -> f64 {
+    let mut rng = Xorshift::new(5);
+    let mut worst = 0.0f64;
+    for _ in 0..3 {
+        let v = rng.points(x.len());
+        let d = 1e-6;
+        let plus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p + w * d).collect();
+        let minus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p - w * d).collect();
+        let fd: Vec<f64> = f(&plus)
+            .iter()
+            .zip(f(&minus))
+            .map(|(a, b)| (a - b) / (2.0 * d))
+            .collect();
+        let flat: Vec<f64> = v.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+        let hv = h.mul_vec(&flat);
+        let num = hv
+            .iter()
+            .zip(&fd)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>();
+        let den = fd.iter().map(|b| b * b).sum::<f64>();
+        worst = worst.max((num / den).sqrt());
+    }
+    worst
+}
+
 /// The term's part of the linearisation `H = dF/dX` ([`force_jacobian`] of the term
 /// alone) against central differences of its forces (step 1e-6) along three random
 /// directions, levels 1 and 2: relative L2 error below 1e-6.
@@ -310,28 +338,7 @@ fn check_point_hessian(name: &str, build: Build) {
             let (_, f) = forces(term.energy(), y);
             f.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
         };
-        let mut rng = Xorshift::new(5);
-        let mut worst = 0.0f64;
-        for _ in 0..3 {
-            let v = rng.points(x.len());
-            let d = 1e-6;
-            let plus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p + w * d).collect();
-            let minus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p - w * d).collect();
-            let fd: Vec<f64> = flat_forces(&plus)
-                .iter()
-                .zip(flat_forces(&minus))
-                .map(|(a, b)| (a - b) / (2.0 * d))
-                .collect();
-            let flat: Vec<f64> = v.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-            let hv = h.mul_vec(&flat);
-            let num = hv
-                .iter()
-                .zip(&fd)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>();
-            let den = fd.iter().map(|b| b * b).sum::<f64>();
-            worst = worst.max((num / den).sqrt());
-        }
+        let worst = hessian_error(&h, &x, flat_forces);
         println!("level {level} {name:15} |Hv - FD|/|FD| = {worst:.1e}");
         assert!(worst < 1e-6, "{name} level {level}: {worst:e}");
     }
@@ -1380,28 +1387,7 @@ fn force_jacobian_matches_directional_derivatives() {
             total_forces(&parts, y, &mut f).unwrap();
             f.iter().flat_map(|p| [p.x, p.y, p.z]).collect()
         };
-        let mut rng = Xorshift::new(5);
-        let mut worst = 0.0f64;
-        for _ in 0..3 {
-            let v = rng.points(x.len());
-            let d = 1e-6;
-            let plus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p + w * d).collect();
-            let minus: Vec<Point> = x.iter().zip(&v).map(|(p, w)| p - w * d).collect();
-            let fd: Vec<f64> = total(&plus)
-                .iter()
-                .zip(total(&minus))
-                .map(|(a, b)| (a - b) / (2.0 * d))
-                .collect();
-            let flat: Vec<f64> = v.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
-            let hv = h.mul_vec(&flat);
-            let num = hv
-                .iter()
-                .zip(&fd)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>();
-            let den = fd.iter().map(|b| b * b).sum::<f64>();
-            worst = worst.max((num / den).sqrt());
-        }
+        let worst = hessian_error(&h, &x, total);
         let dense = h.local.to_dense();
         let (mut asym, mut norm) = (0.0f64, 0.0f64);
         for (i, row) in dense.iter().enumerate() {
