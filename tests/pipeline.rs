@@ -584,3 +584,72 @@ observables = [
         );
     }
 }
+
+/// A matrix figure (the `extremes` study's kind): a run stopped by its step budget is a red
+/// cell and a finished one green; the report's case table names the stop; a matrix of an
+/// unknown quantity is bad input.
+#[test]
+fn a_matrix_figure_shows_which_runs_ended_and_which_stopped() {
+    let matrix = r#"
+[[studies.tiny.cases]]
+name = "stopped"
+set = { "time.max_steps" = 2 }
+
+[[studies.tiny.figures]]
+id = "fig97"
+title = "outcomes"
+caption = "Which runs ended."
+cols = 2
+panel_size = [600, 400]
+[[studies.tiny.figures.panels]]
+kind = "matrix"
+y = "outcome"
+x_label = "model"
+y_label = "corner"
+series = [{ cases = "a", label = "the point" }, { cases = "b", label = "the point" }, { cases = "stopped", label = "2 steps" }]
+[[studies.tiny.figures.panels]]
+kind = "matrix"
+y = "volume_drift"
+y_log = true
+x_label = "model"
+y_label = "corner"
+series = [{ cases = "a", label = "the point" }, { cases = "stopped", label = "2 steps" }]
+"#;
+    let good = format!("{}{matrix}", tiny(false));
+    let env = Env::with_text("matrix", &good);
+    let r = env.run(&["run"]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    let figs = env.dir.join("figures/ci");
+    let (w, h, px) = png_pixels(&figs.join("fig97.png"));
+    assert_eq!(w, 1200, "{w} x {h}");
+    // Cell colours of src/pipeline/matrix_figures.rs: ended (a, b) and stopped.
+    let count = |c: [u8; 3]| px.iter().filter(|p| **p == c).count();
+    let (ended, stopped) = (count([170, 220, 170]), count([240, 150, 150]));
+    assert!(ended > 2 * stopped && stopped > 2000, "ended {ended}, stopped {stopped} pixels");
+    let report = std::fs::read_to_string(figs.join("REPORT.md")).unwrap();
+    assert!(
+        report.contains("| stopped | Capsule |") && report.contains("stopped (t* = ") && report.contains(": step budget)"),
+        "{report}"
+    );
+    // A row with two capsules, and an unknown quantity: exit 2 naming the problem.
+    let two = good.replace(
+        "series = [{ cases = \"a\", label = \"the point\" }, { cases = \"stopped\", label = \"2 steps\" }]",
+        "series = [{ cases = \"*\", label = \"all\" }]",
+    );
+    let env2 = Env::with_text("matrix-two", &two);
+    let f = env2.run(&["run"]);
+    assert!(
+        String::from_utf8_lossy(&f.stderr).contains("has two Capsule cases"),
+        "{}",
+        text(&f)
+    );
+    let bad = good.replace("y = \"volume_drift\"", "y = \"volume_drift_typo\"");
+    let env3 = Env::with_text("matrix-bad", &bad);
+    let o = env3.run(&["list"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("matrix y = \"volume_drift_typo\""),
+        "{}",
+        text(&o)
+    );
+}

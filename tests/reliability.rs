@@ -338,3 +338,65 @@ fn a_full_disk_loses_nothing_computed() {
     );
     assert_eq!(snapshot(&b_full), before);
 }
+
+/// The same scene gives the same result on 1 and 2 threads: a vesicle-capsule (dense
+/// Stokes assembly, tension GMRES, sliding, the linearly implicit Jacobian) at level 1 in
+/// shear, every column of `timeseries.csv` (11 significant digits) within 1e-9 relative
+/// (of the column's largest magnitude). Measured: identical files (the parallel loops
+/// write disjoint rows; no reduction depends on the thread count).
+#[test]
+fn one_and_two_threads_give_the_same_run() {
+    let dir = common::pipeline::tmp("threads");
+    let scene = r#"
+[shape]
+kind = "biconcave"
+axis = "y"
+level = 1
+[model]
+kind = "vesicle-capsule"
+[flow]
+kind = "shear"
+rate = 0.5
+viscosity_ratio = 0.4
+[time]
+end = 0.4
+scheme = "linearly-implicit"
+[output]
+every = 0.05
+"#;
+    std::fs::write(dir.join("scene.toml"), scene).unwrap();
+    let run = |threads: &str| -> String {
+        let out = format!("out-{threads}");
+        let o = Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+            .args(["scene", "scene.toml", "--out", &out])
+            .env("RAYON_NUM_THREADS", threads)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o));
+        std::fs::read_to_string(dir.join(&out).join("timeseries.csv")).unwrap()
+    };
+    let (a, b) = (run("1"), run("2"));
+    let table = |s: &str| -> Vec<Vec<f64>> {
+        s.lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect()
+    };
+    let (ta, tb) = (table(&a), table(&b));
+    assert!(ta.len() >= 9, "{} rows", ta.len());
+    assert_eq!(ta.len(), tb.len(), "different sample counts");
+    let cols = ta[0].len();
+    for c in 0..cols {
+        let scale = ta.iter().map(|r| r[c].abs()).fold(0.0, f64::max).max(1e-300);
+        let diff = ta
+            .iter()
+            .zip(&tb)
+            .map(|(x, y)| (x[c] - y[c]).abs())
+            .fold(0.0, f64::max);
+        assert!(diff <= 1e-9 * scale, "column {c}: {diff:e} against {scale:e}");
+    }
+    if a != b {
+        println!("1 and 2 threads: files differ within 1e-9");
+    }
+}

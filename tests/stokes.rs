@@ -323,3 +323,82 @@ fn mobility_matrix_reproduces_the_velocity_solve() {
         assert!(err < 1e-10 * max_norm(&u), "lambda {lambda}: {err:e}");
     }
 }
+
+/// The volume-mode deflation ([`StokesSolver::operator_deflated`]) on exact solutions:
+/// - a uniform normal force density `f = n` on a closed surface (a uniform pressure jump)
+///   moves no fluid, `u = 0`, for any viscosity ratio; on the discocyte at level 2 the
+///   discrete solution's volume flux `(1/V) dV_h/dt` is quadrature error, amplified by
+///   `1/lambda` without the deflation, by `2/(1 + lambda)` with it;
+/// - the Hadamard-Rybczynski drop at lambda = 0.01 (a flux-free exact solution) is
+///   computed at least as well with it;
+/// - for lambda >= 1 nothing is deflated (the mode is not amplified there).
+#[test]
+fn deflating_the_volume_mode_removes_the_flux_error_at_small_lambda() {
+    let (s, quad) = common::build(ShapeKind::Biconcave, 2);
+    let solver = StokesSolver::new(&s.surface, StokesParams::default()).unwrap();
+    let mut w = vec![Point::zeros(); s.control.len()];
+    let vol = rbcflow::membrane::area::volume(&quad, &s.control, Some(&mut w)).unwrap();
+    let area = rbcflow::membrane::area::area(&quad, &s.control, None).unwrap();
+    let q = coefficients(&s, |_, n| *n);
+    let flux = |u: &[Point]| u.iter().zip(&w).map(|(a, b)| a.dot(b)).sum::<f64>() / vol;
+    println!("lambda | flux plain | flux deflated | max|u| plain | max|u| deflated");
+    let mut rows = Vec::new();
+    for lambda in [0.01, 0.1, 0.417, 1.0, 10.0, 100.0] {
+        let plain = solver.operator(&s.control, lambda).unwrap();
+        let defl = solver
+            .operator_deflated(&s.control, lambda, &w, area)
+            .unwrap();
+        let up = plain.velocity(&q, &BackgroundFlow::None).unwrap().control;
+        let ud = defl.velocity(&q, &BackgroundFlow::None).unwrap().control;
+        let row = (lambda, flux(&up), flux(&ud), max_norm(&up), max_norm(&ud));
+        println!(
+            "{:6} | {:+.3e} | {:+.3e} | {:.3e} | {:.3e}",
+            row.0, row.1, row.2, row.3, row.4
+        );
+        rows.push(row);
+    }
+    // The continuous argument: the deflated flux is the plain one times 2 lambda/(1 +
+    // lambda). Measured at lambda = 0.01: flux 1.19e-2 -> 2.4e-4, max |u| 4.8e-3 -> 1.6e-3
+    // (the rest of the error has no flux). Required: the flux 10x smaller at lambda =
+    // 0.01, max |u| halved, neither larger at any lambda, identical for lambda >= 1.
+    let at = |l: f64| rows.iter().find(|r| r.0 == l).unwrap();
+    let small = at(0.01);
+    assert!(small.2.abs() * 10.0 < small.1.abs(), "{small:?}");
+    assert!(small.4 * 2.0 < small.3, "{small:?}");
+    for r in &rows {
+        assert!(r.2.abs() <= r.1.abs() * 1.001 + 1e-14, "{r:?}");
+        assert!(r.4 <= r.3 * 1.001 + 1e-14, "{r:?}");
+        if r.0 >= 1.0 {
+            assert_eq!((r.1, r.3), (r.2, r.4), "{r:?}");
+        }
+    }
+
+    // Hadamard-Rybczynski at lambda = 0.01 on the sphere, levels 1 and 2.
+    let lambda = 0.01;
+    let force = Point::new(0.0, 0.0, 1.0);
+    let ud = force * ((1.0 + lambda) / (2.0 * PI * (2.0 + 3.0 * lambda)));
+    for level in [1, 2] {
+        let (sp, quad) = common::build(ShapeKind::Sphere, level);
+        let solver = StokesSolver::new(&sp.surface, StokesParams::default()).unwrap();
+        let mut w = vec![Point::zeros(); sp.control.len()];
+        rbcflow::membrane::area::volume(&quad, &sp.control, Some(&mut w)).unwrap();
+        let area = rbcflow::membrane::area::area(&quad, &sp.control, None).unwrap();
+        let q = coefficients(&sp, |x, n| n * (3.0 / (4.0 * PI) * force.dot(x)));
+        let normals = sp.surface.limit().normals(&sp.control);
+        let err = |op: &rbcflow::stokes::StokesOperator| {
+            let v = op.velocity(&q, &BackgroundFlow::None).unwrap();
+            v.collocation
+                .iter()
+                .zip(&normals)
+                .map(|(w, n)| (w.dot(n) - ud.dot(n)).abs())
+                .fold(0.0, f64::max)
+                / ud.norm()
+        };
+        let e_plain = err(&solver.operator(&sp.control, lambda).unwrap());
+        let e_defl = err(&solver
+            .operator_deflated(&sp.control, lambda, &w, area)
+            .unwrap());
+        println!("drop, lambda = 0.01, level {level}: u.n error plain {e_plain:.3e}, deflated {e_defl:.3e}");
+        assert!(e_defl <= e_plain * 1.05, "level {level}: {e_defl} against {e_plain}");
+    }
+}

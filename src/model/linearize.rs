@@ -152,7 +152,7 @@ impl Model {
         let op = match operator {
             Some(op) if op.control() == x.as_slice() && op.lambda() == lambda => op,
             _ => {
-                assembled = self.stokes.operator(x, lambda)?;
+                assembled = self.stokes_operator(x)?;
                 &assembled
             }
         };

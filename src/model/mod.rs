@@ -725,6 +725,23 @@ impl Model {
         &self.flow
     }
 
+    /// The Stokes operator of the geometry `x` at the model's viscosity ratio, with the
+    /// volume mode deflated when the numerics ask for it
+    /// ([`StokesSolver::operator_deflated`]).
+    pub(crate) fn stokes_operator(
+        &self,
+        x: &[Point],
+    ) -> Result<crate::stokes::StokesOperator, ModelError> {
+        let lambda = self.params.viscosity_ratio;
+        if !self.stokes.params().deflate_volume {
+            return Ok(self.stokes.operator(x, lambda)?);
+        }
+        let mut w = vec![Point::zeros(); x.len()];
+        crate::membrane::area::volume(&self.quad, x, Some(&mut w))?;
+        let area = crate::membrane::area::area(&self.quad, x, None)?;
+        Ok(self.stokes.operator_deflated(x, lambda, &w, area)?)
+    }
+
     /// The membrane quadrature.
     pub fn quadrature(&self) -> &Arc<MembraneQuadrature> {
         &self.quad
@@ -829,7 +846,7 @@ impl Model {
         let q_bl = mass.solve(&f_bl);
         let q_sc = mass.solve(&f_sc);
         let q: Vec<Point> = q_bl.iter().zip(&q_sc).map(|(a, b)| a + b).collect();
-        let op = self.stokes.operator(x, self.params.viscosity_ratio)?;
+        let op = self.stokes_operator(x)?;
         let v_free = op.velocity(&q, &self.flow)?.control;
         let (v_bl, tension, tension_report) = if self.params.kind.incompressible_bilayer() {
             let solver = TensionSolver::new(&self.quad, x, mass.clone(), self.tension_params)?;

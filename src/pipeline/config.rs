@@ -199,6 +199,9 @@ pub enum PanelKind {
     /// A shaded 3D view of the case's surface at `time`, coloured by the local area change
     /// of the elastic layer over `range`, with a colour bar (one case per panel).
     Surface,
+    /// One coloured, labelled cell per case: rows the series, columns the model kinds
+    /// (`y` = "outcome" or a quantity; [`super::matrix_figures`]).
+    Matrix,
 }
 
 /// `[[studies.NAME.figures.panels]]`.
@@ -732,7 +735,12 @@ impl Pipeline {
                         format!("{:?}: finite slopes, on sweep panels only", p.slope_lines),
                     ));
                 }
-                if let Err(m) = super::shape_figures::check_panel(p, &names) {
+                let checked = if p.kind == PanelKind::Matrix {
+                    super::matrix_figures::check_panel(p)
+                } else {
+                    super::shape_figures::check_panel(p, &names)
+                };
+                if let Err(m) = checked {
                     return Err(self.err(pk.clone(), m));
                 }
                 if p.kind == PanelKind::Sweep {

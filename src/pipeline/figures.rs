@@ -58,6 +58,8 @@ pub struct StudyData<'a> {
     /// By case name; `None` when the case is not in the cache.
     pub data: &'a BTreeMap<String, Option<CaseData>>,
     pub quantities: &'a BTreeMap<String, Option<BTreeMap<&'static str, Value>>>,
+    /// The cache's record of each run (status, stop reason, steps).
+    pub manifests: &'a BTreeMap<String, super::cache::Manifest>,
     /// The study point's Table 1 `C_f*` (reference lines `point = "friction"`).
     pub table1_friction: f64,
     /// A line for every figure's note: the profile and its resolution.
@@ -171,6 +173,7 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
             return super::shape_figures::section_field_panel(p, all_names, d, panel)
         }
         PanelKind::Surface => return super::shape_figures::surface_panel(p, all_names, d, panel),
+        PanelKind::Matrix => return super::matrix_figures::matrix_panel(p, all_names, d, panel),
         _ => {}
     }
     let mut sweep_points: Vec<(f64, f64)> = Vec::new();

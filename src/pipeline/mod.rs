@@ -20,6 +20,7 @@ pub mod config;
 pub mod expr;
 pub mod figures;
 pub mod fits;
+pub mod matrix_figures;
 pub mod measure;
 pub mod report;
 pub mod shape_figures;
@@ -537,6 +538,7 @@ fn finish_study(
             cases: &st.cases,
             data: &st.data,
             quantities: &st.quantities,
+            manifests: &st.manifests,
             table1_friction: table1_friction(p, &st.name),
             note,
         };

@@ -142,11 +142,19 @@ pub fn write(
             );
         }
         let _ = writeln!(s, "\n### Cases\n");
-        let _ = writeln!(s, "Drift: the largest `|V/V0 - 1|` over the run; mesh: the smallest triangle quality `4 sqrt(3) A / sum l^2` of the control mesh over the snapshots (1 equilateral; `-` without snapshots).\n");
-        let _ = writeln!(s, "| case | model | N | lambda | rate* | C_f* | span (t*) | status | steps | wall | regime | volume drift | mesh |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(s, "Status: `finished`, or `stopped` with the time and the reason (the full message is in the entry's `complete.json`); drifts: the largest `|V/V0 - 1|` and `|A/A0 - 1|` over the run; mesh: the smallest triangle quality `4 sqrt(3) A / sum l^2` of the control mesh over the snapshots (1 equilateral; `-` without snapshots).\n");
+        let _ = writeln!(s, "| case | model | N | lambda | rate* | C_f* | span (t*) | status | steps | wall | regime | volume drift | area drift | mesh |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for c in &st.cases {
             let m = &c.resolved.model;
             let (status, steps, wall) = match st.manifests.get(&c.name) {
+                Some(man) if man.status == "failed" => (
+                    format!(
+                        "stopped ({})",
+                        super::matrix_figures::short_reason(man.error.as_deref().unwrap_or(""))
+                    ),
+                    man.steps.to_string(),
+                    fmt_duration(man.wall_s),
+                ),
                 Some(man) => (
                     man.status.clone(),
                     man.steps.to_string(),
@@ -169,7 +177,7 @@ pub fn write(
             let has_snapshots = !c.resolved.snapshots.is_empty();
             let _ = writeln!(
                 s,
-                "| {} | {:?} | {} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {:?} | {} | {:.4} | {:.4} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 c.name,
                 m.kind,
                 c.resolved.shape.level,
@@ -186,6 +194,7 @@ pub fn write(
                 wall,
                 regime,
                 number("volume_drift"),
+                number("area_drift"),
                 if has_snapshots {
                     number("mesh_quality_min")
                 } else {

@@ -181,6 +181,9 @@ pub struct Axis {
     pub range: Option<(f64, f64)>,
     /// Logarithmic (base 10) axis.
     pub log: bool,
+    /// A categorical axis: category `i` sits at the value `i`, labelled by its name, with
+    /// no minor ticks; the range is `(-0.5, n - 0.5)` ([`Axis::categories`]).
+    pub categories: Option<Vec<String>>,
 }
 
 impl Axis {
@@ -190,6 +193,7 @@ impl Axis {
             label: label.into(),
             range: None,
             log: false,
+            categories: None,
         }
     }
     /// A logarithmic axis with automatic range.
@@ -198,6 +202,17 @@ impl Axis {
             label: label.into(),
             range: None,
             log: true,
+            categories: None,
+        }
+    }
+    /// A categorical axis: `names[i]` labels the value `i`, the range is `(-0.5, n - 0.5)`.
+    pub fn categories(label: impl Into<String>, names: Vec<String>) -> Self {
+        let n = names.len() as f64;
+        Axis {
+            label: label.into(),
+            range: Some((-0.5, n - 0.5)),
+            log: false,
+            categories: Some(names),
         }
     }
     /// Fixes the range to `[min, max]`.
@@ -244,6 +259,15 @@ impl RefLine {
     }
 }
 
+/// A text written centred at a point in axis units (e.g. the value in a cell of a
+/// categorical map), in the tick font, drawn over the fills and under the series.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TextMark {
+    pub at: (f64, f64),
+    pub text: String,
+    pub color: Rgb,
+}
+
 /// One plot of a figure.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Panel {
@@ -264,6 +288,8 @@ pub struct Panel {
     /// Draw the axes, ticks and frame (default true; off for 3D views).
     pub axes: bool,
     pub colorbar: Option<ColorBar>,
+    /// Texts at points, over the fills.
+    pub texts: Vec<TextMark>,
 }
 
 impl Panel {
@@ -281,6 +307,7 @@ impl Panel {
             fills: Vec::new(),
             axes: true,
             colorbar: None,
+            texts: Vec::new(),
         }
     }
     /// Sets the panel letter, e.g. "(a)".
@@ -321,6 +348,15 @@ impl Panel {
     /// Turns the axes, ticks and frame on or off.
     pub fn axes(mut self, on: bool) -> Self {
         self.axes = on;
+        self
+    }
+    /// Adds a text centred at `at` (axis units).
+    pub fn text(mut self, at: (f64, f64), text: impl Into<String>, color: Rgb) -> Self {
+        self.texts.push(TextMark {
+            at,
+            text: text.into(),
+            color,
+        });
         self
     }
     /// Sets the colour bar.

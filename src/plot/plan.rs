@@ -141,6 +141,16 @@ fn plan_panel(
             scale::auto_range(ys, scales.1).ok_or(PlotError::EmptyPanel { panel: index })?
         }
     };
+    for (name, a) in [("x", &panel.x), ("y", &panel.y)] {
+        if let Some(c) = &a.categories {
+            if c.is_empty() || a.log {
+                return Err(bad(
+                    name,
+                    "a categorical axis needs at least one category and a linear scale".into(),
+                ));
+            }
+        }
+    }
     if panel.equal_aspect && (panel.x.log || panel.y.log) {
         return Err(bad(
             if panel.x.log { "x" } else { "y" },
@@ -169,8 +179,14 @@ fn plan_panel(
         };
         // Pixels per labelled tick: decade labels are narrower than decimals.
         let x_spacing = if scales.0.log { 55.0 } else { 75.0 };
-        let x_ticks = scale::ticks(x, scales.0, ((w / x_spacing) as usize).clamp(2, 10));
-        let y_ticks = scale::ticks(y, scales.1, ((h / 38.0) as usize).clamp(2, 10));
+        let x_ticks = panel.x.categories.as_deref().map_or_else(
+            || scale::ticks(x, scales.0, ((w / x_spacing) as usize).clamp(2, 10)),
+            scale::category_ticks,
+        );
+        let y_ticks = panel.y.categories.as_deref().map_or_else(
+            || scale::ticks(y, scales.1, ((h / 38.0) as usize).clamp(2, 10)),
+            scale::category_ticks,
+        );
         let widest = y_ticks
             .labels
             .iter()

@@ -116,6 +116,12 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
         let color: RGBColor = f.color.into();
         chart.draw_series(once(Polygon::new(f.points.clone(), color.filled())))?;
     }
+    for t in &panel.texts {
+        let st = style(text::TICK, t.color.into()).pos(Pos::new(HPos::Center, VPos::Center));
+        chart.draw_series(once(
+            EmptyElement::at(t.at) + Text::new(t.text.clone(), (0, 0), st),
+        ))?;
+    }
     if !panel.axes {
         draw_series_and_legend(&mut chart, p)?;
         if let Some(bar) = &panel.colorbar {

@@ -107,6 +107,15 @@ impl Ticks {
     }
 }
 
+/// Ticks of a categorical axis: `names[i]` at the value `i`, no minor ticks.
+pub(crate) fn category_ticks(names: &[String]) -> Ticks {
+    Ticks {
+        major: (0..names.len()).map(|i| i as f64).collect(),
+        labels: names.to_vec(),
+        minor: Vec::new(),
+    }
+}
+
 /// Ticks of an axis with range `(lo, hi)`, at most `max_count` labelled ones.
 pub(crate) fn ticks(range: (f64, f64), scale: Scale, max_count: usize) -> Ticks {
     let max_count = max_count.max(2);

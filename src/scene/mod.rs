@@ -334,6 +334,7 @@ impl OutputSection {
 /// | `stokes_max_iterations` | 1000 (gmres only) | 1..=1000000 | [`SolveMethod::Gmres`]`.max_iterations` |
 /// | `tension_tolerance` | 1e-10 | 0 < value <= 0.1 | [`TensionParams`]`.gmres.rel_tol` |
 /// | `tension_max_iterations` | 4000 | 1..=1000000 | [`TensionParams`]`.gmres.max_iterations` |
+/// | `stokes_volume_deflation` | false | true, false | [`StokesParams`]`.deflate_volume` |
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NumericsSection {
@@ -369,6 +370,8 @@ pub struct NumericsSection {
     pub tension_tolerance: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tension_max_iterations: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stokes_volume_deflation: Option<bool>,
 }
 
 impl NumericsSection {
@@ -1032,7 +1035,11 @@ impl NumericsSection {
         };
         Ok(Numerics {
             membrane,
-            stokes: StokesParams { quadrature, solve },
+            stokes: StokesParams {
+                quadrature,
+                solve,
+                deflate_volume: n.stokes_volume_deflation.unwrap_or(d.stokes.deflate_volume),
+            },
             tension,
             measures,
         })

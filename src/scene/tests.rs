@@ -80,6 +80,7 @@ stokes_tolerance = 1e-9
 stokes_max_iterations = 500
 tension_tolerance = 1e-11
 tension_max_iterations = 2000
+stokes_volume_deflation = true
 "#;
 
 /// `text` with the key `path` (dotted) set to `value`, through `toml::Table` as the
@@ -399,6 +400,7 @@ fn numerics_keys_map_to_their_parameters() {
                 restart: 100,
                 max_iterations: 500,
             },
+            deflate_volume: true,
         },
         tension: TensionParams {
             gmres: GmresParams {

@@ -39,6 +39,10 @@ pub struct StokesParams {
     pub quadrature: StokesQuadParams,
     /// Default: LU (measured faster at N <= 3 when several right-hand sides share a geometry).
     pub solve: SolveMethod,
+    /// Wielandt deflation of the volume mode ([`StokesSolver::operator_deflated`]); off by
+    /// default, and then not serialised, so that the keys of earlier scenes are unchanged.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub deflate_volume: bool,
 }
 
 impl Default for StokesParams {
@@ -46,6 +50,7 @@ impl Default for StokesParams {
         Self {
             quadrature: StokesQuadParams::default(),
             solve: SolveMethod::Lu,
+            deflate_volume: false,
         }
     }
 }
@@ -228,6 +233,57 @@ impl StokesSolver {
 
     /// Assembles the operators for control points `ctrl` and viscosity ratio `lambda`.
     pub fn operator(&self, ctrl: &[Point], lambda: f64) -> Result<StokesOperator, StokesError> {
+        self.assemble(ctrl, lambda, None)
+    }
+
+    /// [`Self::operator`] with the volume mode deflated (Wielandt; Pozrikidis 1992, sec.
+    /// 4.5): the system `A U = b` becomes
+    ///
+    /// ```text
+    /// A' U = A U + (1 - lambda)/2 nu(x0) (w . U) / S_h = b,
+    /// ```
+    ///
+    /// with `w = dV_h/dX` (`volume_gradient`, so `w . U = dV_h/dt`, exact for the discrete
+    /// surface), `nu_k = w_k / |w_k|` the unit normal at collocation point `k` and
+    /// `S_h = area`. Why: the single layer and a linear flow have no flux through `S`,
+    /// and `n` is the left null vector of `1/2 - K` (`K` the double-layer operator), so
+    /// projecting the equation on `n` gives `lambda int u.n dS = int n.(rhs) dS = 0`: a
+    /// quadrature error `e` of the right-hand side becomes a volume flux `e / lambda`,
+    /// the error that made the vesicle at lambda = 0.01 lose 5 % of its volume in 4.7 t*
+    /// (the `extremes` study). The added term vanishes for any velocity without flux, so
+    /// the exact solution is unchanged; on the normal mode it adds `(1 - lambda)/2`, and
+    /// the projected equation reads `(1 + lambda)/2 int u.n dS = int n.(rhs)`: the
+    /// amplification `1/lambda` becomes `2/(1 + lambda)`. For lambda >= 1 the mode's
+    /// eigenvalue `lambda` is already at least `(1 + lambda)/2` (the shift would double
+    /// the flux error at large lambda: measured, `tests/stokes.rs`), so nothing is added.
+    ///
+    /// Measured (`tests/stokes.rs::deflating_the_volume_mode_removes_the_flux_error_at_small_lambda`,
+    /// discocyte at level 2 under `f = n`, exact `u = 0`): the flux `(1/V) dV_h/dt` goes
+    /// from 1.19e-2 to 2.4e-4 at lambda = 0.01, 1.2e-3 to 2.2e-4 at 0.1, 2.9e-4 to 1.7e-4
+    /// at 0.417; `max |u|` from 4.8e-3 to 1.6e-3 at lambda = 0.01 (the rest is error
+    /// without flux). Cost: one `3n x 3n` rank-one update, negligible beside the assembly.
+    pub fn operator_deflated(
+        &self,
+        ctrl: &[Point],
+        lambda: f64,
+        volume_gradient: &[Point],
+        area: f64,
+    ) -> Result<StokesOperator, StokesError> {
+        if volume_gradient.len() != ctrl.len() {
+            return Err(StokesError::WrongCount {
+                got: volume_gradient.len(),
+                expected: ctrl.len(),
+            });
+        }
+        self.assemble(ctrl, lambda, Some((volume_gradient, area)))
+    }
+
+    fn assemble(
+        &self,
+        ctrl: &[Point],
+        lambda: f64,
+        deflation: Option<(&[Point], f64)>,
+    ) -> Result<StokesOperator, StokesError> {
         if !(lambda.is_finite() && lambda > 0.0) {
             return Err(StokesError::ViscosityRatio(lambda));
         }
@@ -285,6 +341,22 @@ impl StokesSolver {
                         for a in 0..3 {
                             for b in 0..3 {
                                 s_row[a * width + dof(j, b)] = scale * r[SYM[a][b]];
+                            }
+                        }
+                    }
+                });
+        }
+        if let (true, Some((w, area))) = (with_double && lambda < 1.0, deflation) {
+            let beta = 0.5 * (1.0 - lambda) / area;
+            a_data
+                .par_chunks_mut(3 * width)
+                .enumerate()
+                .for_each(|(k, a_row)| {
+                    let nu = w[k] / w[k].norm();
+                    for a in 0..3 {
+                        for (j, wj) in w.iter().enumerate() {
+                            for b in 0..3 {
+                                a_row[a * width + dof(j, b)] += beta * nu[a] * wj[b];
                             }
                         }
                     }
