@@ -592,6 +592,9 @@ fn helfrich_sphere_energy_and_loads() {
     };
     let mut weak = Vec::new();
     let mut preferred = Vec::new();
+    // Rows of the stored reference `helfrich-sphere` (docs/design.md, membrane mechanics).
+    let (mut energy_err, mut rms_err, mut c0_l2, mut c0_max, mut weak_c0) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for level in [2, 3, 4] {
         let (shape, quad) = build(ShapeKind::Sphere, level);
         let x = &shape.control;
@@ -651,6 +654,11 @@ fn helfrich_sphere_energy_and_loads() {
             "          C0 = 4: W/analytic - 1 = {:.1e}, C0-part load error L2 {el2:.2e} max {emax:.2e}, full load L2 {full_l2:.2e}, weak {weak4:.1e}",
             w4 / h4.sphere_energy(1.0) - 1.0
         );
+        energy_err.push(rel.abs());
+        rms_err.push(rms(&quad, x, &q0) / (8.0 * k));
+        c0_l2.push(el2);
+        c0_max.push(emax);
+        weak_c0.push(weak4);
         assert!(rel.abs() < [1.1e-4, 1.7e-5, 3.2e-6][level - 2], "{rel:e}");
         assert!((fx / fxs).abs() < 1e-11);
         assert!(weak0 < [8e-7, 1.8e-7, 4e-8][level - 2], "{weak0:e}");
@@ -685,6 +693,23 @@ fn helfrich_sphere_energy_and_loads() {
         "{weak:?}"
     );
     assert!(preferred[1] < preferred[0] / 2.0, "{preferred:?}");
+    let hs = [0.25, 0.125, 0.0625];
+    let mut table = common::reference::Table::new(
+        "helfrich-sphere",
+        &["Helfrich energy and loads on the unit sphere", "level 2", "level 3", "level 4", "rate"],
+        1e-6,
+    );
+    for (name, e) in [
+        ("`W/(8 pi k) - 1` (C0 = 0)", &energy_err),
+        ("weak residual force, C0 = 0 (virtual work / that of C0 = 4)", &weak),
+        ("RMS residual force density, C0 = 0, / (8 k_b)", &rms_err),
+        ("C0 = 4: C0-part of the load against `-8 k_b n`, L2", &c0_l2),
+        ("C0 = 4: C0-part of the load against `-8 k_b n`, max", &c0_max),
+        ("C0 = 4: virtual work against the analytic load, relative", &weak_c0),
+    ] {
+        table.row(name, &[e.clone(), vec![common::rate(&hs, e)]].concat());
+    }
+    table.check();
 }
 
 /// Measured L2 errors of the C0-dependent Helfrich load on the sphere at levels 2, 3, 4.

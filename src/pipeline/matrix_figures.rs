@@ -4,7 +4,8 @@
 //! A cell is coloured and labelled by
 //!
 //! - `y = "outcome"`: green when the run reached its end, red when it stopped, the text
-//!   the accepted steps or the stop's time and reason ([`short_reason`]);
+//!   the accepted steps or the stop's time and reason ([`short_reason`]), and the count of
+//!   non-finite values written to the time series when there are any;
 //! - `y = QUANTITY`: the quantity's value on a light sequential scale over `range` (or the
 //!   values' range), logarithmic with `y_log`, the value written in the cell, with a
 //!   colour bar.
@@ -197,14 +198,21 @@ pub fn matrix_panel(
     for ((r, kind, name), v) in cells.iter().zip(&values) {
         let (x, y) = (col_of(*kind) as f64, (n_rows - 1 - r) as f64);
         let (color, text) = if p.y == "outcome" {
-            match d.manifests.get(name) {
+            let non_finite = num(d.quantities[name].as_ref().and_then(|q| q.get("non_finite")));
+            let warn = if non_finite > 0.0 {
+                format!(" ({non_finite} non-finite values written)")
+            } else {
+                String::new()
+            };
+            let (color, text) = match d.manifests.get(name) {
                 Some(m) if m.status == "failed" => (
                     STOPPED,
                     short_reason(m.error.as_deref().unwrap_or("stopped")),
                 ),
                 Some(m) => (ENDED, format!("ended, {} steps", m.steps)),
                 None => (Rgb(255, 255, 255), "-".into()),
-            }
+            };
+            (color, text + &warn)
         } else if usable(*v) {
             (sequential(to_t(*v)), format_number(*v))
         } else if *v == 0.0 {

@@ -17,7 +17,7 @@ use crate::observe::signal::min_max;
 
 /// Every quantity, with its meaning (and unit): these and
 /// [`super::shear_quantities::SHEAR_QUANTITIES`] ([`all_quantities`]).
-pub const QUANTITIES: [(&str, &str); 48] = [
+pub const QUANTITIES: [(&str, &str); 49] = [
     ("regime", "\"tumbling\" | \"tank-treading\" | \"undetermined\" (second half of the run, observe::classify) | \"failed\""),
     ("tumbling", "1 if the regime is tumbling, 0 otherwise"),
     ("frequency", "tumbling: full turns of theta per t*; tank-treading: swinging frequency (1/t*), 0 at a steady angle"),
@@ -36,6 +36,7 @@ pub const QUANTITIES: [(&str, &str); 48] = [
     ("area_drift", "largest |A/A0 - 1| over the samples"),
     ("volume_drift", "largest |V/V0 - 1| over the samples"),
     ("t_end", "time reached (t*)"),
+    ("non_finite", "number of non-finite values in timeseries.csv (0: the run wrote nothing non-finite)"),
     ("wall_s", "wall time of the run (s, all sessions)"),
     ("steps", "accepted time steps"),
     ("lambda", "viscosity ratio"),
@@ -253,6 +254,8 @@ impl CaseData {
         q.insert("area_drift", Value::Num(num(&s["area_drift"])));
         q.insert("volume_drift", Value::Num(num(&s["volume_drift"])));
         q.insert("t_end", Value::Num(t.last().copied().unwrap_or(f64::NAN)));
+        let non_finite = self.series.rows.iter().flatten().filter(|v| !v.is_finite());
+        q.insert("non_finite", Value::Num(non_finite.count() as f64));
         q.insert("wall_s", Value::Num(num(&s["wall_s"])));
         q.insert("steps", Value::Num(num(&s["steps"]["accepted"])));
         q.insert("lambda", Value::Num(case.resolved.model.viscosity_ratio));
