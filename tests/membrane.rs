@@ -696,16 +696,31 @@ fn helfrich_sphere_energy_and_loads() {
     let hs = [0.25, 0.125, 0.0625];
     let mut table = common::reference::Table::new(
         "helfrich-sphere",
-        &["Helfrich energy and loads on the unit sphere", "level 2", "level 3", "level 4", "rate"],
+        &[
+            "Helfrich energy and loads on the unit sphere",
+            "level 2",
+            "level 3",
+            "level 4",
+            "rate",
+        ],
         1e-6,
     );
     for (name, e) in [
         ("`W/(8 pi k) - 1` (C0 = 0)", &energy_err),
-        ("weak residual force, C0 = 0 (virtual work / that of C0 = 4)", &weak),
+        (
+            "weak residual force, C0 = 0 (virtual work / that of C0 = 4)",
+            &weak,
+        ),
         ("RMS residual force density, C0 = 0, / (8 k_b)", &rms_err),
         ("C0 = 4: C0-part of the load against `-8 k_b n`, L2", &c0_l2),
-        ("C0 = 4: C0-part of the load against `-8 k_b n`, max", &c0_max),
-        ("C0 = 4: virtual work against the analytic load, relative", &weak_c0),
+        (
+            "C0 = 4: C0-part of the load against `-8 k_b n`, max",
+            &c0_max,
+        ),
+        (
+            "C0 = 4: virtual work against the analytic load, relative",
+            &weak_c0,
+        ),
     ] {
         table.row(name, &[e.clone(), vec![common::rate(&hs, e)]].concat());
     }

@@ -625,10 +625,15 @@ series = [{ cases = "a", label = "the point" }, { cases = "stopped", label = "2 
     // Cell colours of src/pipeline/matrix_figures.rs: ended (a, b) and stopped.
     let count = |c: [u8; 3]| px.iter().filter(|p| **p == c).count();
     let (ended, stopped) = (count([170, 220, 170]), count([240, 150, 150]));
-    assert!(ended > 2 * stopped && stopped > 2000, "ended {ended}, stopped {stopped} pixels");
+    assert!(
+        ended > 2 * stopped && stopped > 2000,
+        "ended {ended}, stopped {stopped} pixels"
+    );
     let report = std::fs::read_to_string(figs.join("REPORT.md")).unwrap();
     assert!(
-        report.contains("| stopped | Capsule |") && report.contains("stopped (t* = ") && report.contains(": step budget)"),
+        report.contains("| stopped | Capsule |")
+            && report.contains("stopped (t* = ")
+            && report.contains(": step budget)"),
         "{report}"
     );
     // A row with two capsules, and an unknown quantity: exit 2 naming the problem.
@@ -651,5 +656,43 @@ series = [{ cases = "a", label = "the point" }, { cases = "stopped", label = "2 
         String::from_utf8_lossy(&o.stderr).contains("matrix y = \"volume_drift_typo\""),
         "{}",
         text(&o)
+    );
+}
+
+/// `perf-scaling.png` from the benchmark records named by `[perf]`, drawn by `figures`
+/// without computing a case; a file that cannot be read is named in the report.
+#[test]
+fn the_cost_figure_is_drawn_from_the_benchmark_records() {
+    let with_perf = format!(
+        "{}\n[perf]\nrecords = \"bench.jsonl\"\nsource = \"test records\"\n",
+        tiny(false)
+    );
+    let env = Env::with_text("perf", &with_perf);
+    let mut records = String::new();
+    for (level, n, s) in [(1, 42, 0.02), (2, 162, 0.2), (3, 642, 3.0)] {
+        for (model, factor) in [("capsule", 1.0), ("vesicle", 2.0)] {
+            records += &format!(
+                "{{\"level\": {level}, \"model\": \"{model}\", \"control_points\": {n}, \"implicit_step_s_estimate\": {}, \"peak_mem_mb\": {}}}\n",
+                s * factor,
+                40.0 * level as f64
+            );
+        }
+    }
+    std::fs::write(env.dir.join("bench.jsonl"), records).unwrap();
+    let f = env.run(&["figures"]);
+    assert_eq!(f.status.code(), Some(0), "{}", text(&f));
+    assert!(env.entries().is_empty(), "figures ran a case");
+    let figs = env.dir.join("figures/ci");
+    let (w, _, px) = png_pixels(&figs.join("perf-scaling.png"));
+    assert_eq!(w, 1120);
+    let blue = px.iter().filter(|p| **p == [0, 0, 255]).count();
+    assert!(blue > 100, "{blue} capsule-blue pixels");
+    std::fs::write(env.dir.join("bench.jsonl"), "{\"level\": 1}\n").unwrap();
+    let f = env.run(&["figures"]);
+    assert_eq!(f.status.code(), Some(0), "{}", text(&f));
+    let report = std::fs::read_to_string(figs.join("REPORT.md")).unwrap();
+    assert!(
+        report.contains("**Not drawn: bench.jsonl: line 1:"),
+        "{report}"
     );
 }

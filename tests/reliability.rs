@@ -388,13 +388,20 @@ every = 0.05
     assert_eq!(ta.len(), tb.len(), "different sample counts");
     let cols = ta[0].len();
     for c in 0..cols {
-        let scale = ta.iter().map(|r| r[c].abs()).fold(0.0, f64::max).max(1e-300);
+        let scale = ta
+            .iter()
+            .map(|r| r[c].abs())
+            .fold(0.0, f64::max)
+            .max(1e-300);
         let diff = ta
             .iter()
             .zip(&tb)
             .map(|(x, y)| (x[c] - y[c]).abs())
             .fold(0.0, f64::max);
-        assert!(diff <= 1e-9 * scale, "column {c}: {diff:e} against {scale:e}");
+        assert!(
+            diff <= 1e-9 * scale,
+            "column {c}: {diff:e} against {scale:e}"
+        );
     }
     if a != b {
         println!("1 and 2 threads: files differ within 1e-9");

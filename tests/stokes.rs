@@ -399,6 +399,9 @@ fn deflating_the_volume_mode_removes_the_flux_error_at_small_lambda() {
             .operator_deflated(&sp.control, lambda, &w, area)
             .unwrap());
         println!("drop, lambda = 0.01, level {level}: u.n error plain {e_plain:.3e}, deflated {e_defl:.3e}");
-        assert!(e_defl <= e_plain * 1.05, "level {level}: {e_defl} against {e_plain}");
+        assert!(
+            e_defl <= e_plain * 1.05,
+            "level {level}: {e_defl} against {e_plain}"
+        );
     }
 }

@@ -111,6 +111,24 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
+    /// The four kinds in the paper's order.
+    pub const ALL: [ModelKind; 4] = [
+        ModelKind::Vesicle,
+        ModelKind::Capsule,
+        ModelKind::VesicleCapsule,
+        ModelKind::CapsuleCapsule,
+    ];
+
+    /// The scene's spelling (`model.kind`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Vesicle => "vesicle",
+            ModelKind::Capsule => "capsule",
+            ModelKind::VesicleCapsule => "vesicle-capsule",
+            ModelKind::CapsuleCapsule => "capsule-capsule",
+        }
+    }
+
     /// Whether the model has a separate cytoskeleton layer.
     pub fn is_double_layer(self) -> bool {
         matches!(self, ModelKind::VesicleCapsule | ModelKind::CapsuleCapsule)

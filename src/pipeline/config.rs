@@ -311,6 +311,9 @@ pub struct PipelineFile {
     /// The trade-off study (listed as `tradeoff` in `[pipeline] studies`).
     #[serde(default)]
     pub tradeoff: Option<super::tradeoff::TradeoffSpec>,
+    /// The records of `rbcflow bench dynamics` behind `perf-scaling.png`.
+    #[serde(default)]
+    pub perf: Option<super::perf_figure::PerfSpec>,
 }
 
 /// A checked `pipeline.toml` and where it came from.

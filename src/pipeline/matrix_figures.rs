@@ -20,14 +20,6 @@ use super::figures::{case_by_name, StudyData};
 use crate::model::ModelKind;
 use crate::plot::{colors, Axis, ColorBar, Fill, Panel, Rgb};
 
-/// The columns, in the paper's order.
-const KINDS: [(ModelKind, &str); 4] = [
-    (ModelKind::Vesicle, "vesicle"),
-    (ModelKind::Capsule, "capsule"),
-    (ModelKind::VesicleCapsule, "vesicle-capsule"),
-    (ModelKind::CapsuleCapsule, "capsule-capsule"),
-];
-
 /// The colour of a run that reached its end, and of one that stopped.
 const ENDED: Rgb = Rgb(170, 220, 170);
 const STOPPED: Rgb = Rgb(240, 150, 150);
@@ -153,12 +145,11 @@ pub fn matrix_panel(
             cells.push((r, kind, name));
         }
     }
-    let columns: Vec<(ModelKind, &str)> = KINDS
-        .iter()
-        .copied()
-        .filter(|(k, _)| cells.iter().any(|c| c.1 == *k))
+    let columns: Vec<ModelKind> = ModelKind::ALL
+        .into_iter()
+        .filter(|k| cells.iter().any(|c| c.1 == *k))
         .collect();
-    let col_of = |k: ModelKind| columns.iter().position(|c| c.0 == k).expect("present");
+    let col_of = |k: ModelKind| columns.iter().position(|c| *c == k).expect("present");
     let row_labels: Vec<String> = p
         .series
         .iter()
@@ -168,7 +159,7 @@ pub fn matrix_panel(
     let mut panel = Panel {
         x: Axis::categories(
             p.x_label.clone(),
-            columns.iter().map(|c| c.1.to_string()).collect(),
+            columns.iter().map(|c| c.name().to_string()).collect(),
         ),
         y: Axis::categories(p.y_label.clone(), row_labels),
         ..panel
@@ -198,7 +189,9 @@ pub fn matrix_panel(
     for ((r, kind, name), v) in cells.iter().zip(&values) {
         let (x, y) = (col_of(*kind) as f64, (n_rows - 1 - r) as f64);
         let (color, text) = if p.y == "outcome" {
-            let non_finite = num(d.quantities[name].as_ref().and_then(|q| q.get("non_finite")));
+            let non_finite = num(d.quantities[name]
+                .as_ref()
+                .and_then(|q| q.get("non_finite")));
             let warn = if non_finite > 0.0 {
                 format!(" ({non_finite} non-finite values written)")
             } else {
@@ -264,7 +257,10 @@ mod tests {
             value: 0.051,
             limit: 0.05,
         };
-        assert_eq!(short_reason(&diverged.to_string()), "t* = 0.413: volume drift");
+        assert_eq!(
+            short_reason(&diverged.to_string()),
+            "t* = 0.413: volume drift"
+        );
         let small = SimError::StepTooSmall {
             time: 3.100975,
             step: 188,
@@ -272,7 +268,10 @@ mod tests {
             min_step: 1e-9,
             error: f64::NAN,
         };
-        assert_eq!(short_reason(&small.to_string()), "t* = 3.101: step < min_step");
+        assert_eq!(
+            short_reason(&small.to_string()),
+            "t* = 3.101: step < min_step"
+        );
         let budget = SimError::TooManySteps {
             max_steps: 3000,
             time: 2.0,
@@ -284,7 +283,10 @@ mod tests {
             source: ModelError::Invalid("tension is not finite".into()),
         };
         assert_eq!(short_reason(&model.to_string()), "t* = 1: model");
-        assert_eq!(short_reason("interrupted by a signal"), "interrupted by a signal");
+        assert_eq!(
+            short_reason("interrupted by a signal"),
+            "interrupted by a signal"
+        );
     }
 
     #[test]

@@ -22,6 +22,7 @@ pub mod figures;
 pub mod fits;
 pub mod matrix_figures;
 pub mod measure;
+pub mod perf_figure;
 pub mod report;
 pub mod shape_figures;
 pub mod shape_quantities;
@@ -664,7 +665,7 @@ pub fn run(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
     let mut figs = out.figures.clone();
     // Figures 1 and 8 are schematics: drawn with every run of the whole pipeline.
     if o.studies.is_empty() {
-        figs.extend(schematics(&o.figures));
+        figs.extend(schematics(p, &o.figures));
     }
     report::write(p, o, &states, &out.rows, &figs, tradeoff_section.as_deref())?;
     match error {
@@ -676,8 +677,9 @@ pub fn run(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
     }
 }
 
-/// Figures 1 and 8 (schematics, no data).
-fn schematics(dir: &Path) -> Vec<FigureOutcome> {
+/// Figures 1 and 8 (schematics, no data), and `perf-scaling` when `[perf]` names the
+/// benchmark's records.
+fn schematics(p: &Pipeline, dir: &Path) -> Vec<FigureOutcome> {
     let mut out = Vec::new();
     type Draw = fn(&Path, &Path) -> Result<(), crate::plot::PlotError>;
     let list: [(&str, &str, Draw); 2] = [
@@ -708,6 +710,10 @@ fn schematics(dir: &Path) -> Vec<FigureOutcome> {
             error: r.err().map(|e| e.to_string()),
         });
     }
+    if let Some(spec) = &p.file.perf {
+        let base = p.path.parent().unwrap_or(Path::new("."));
+        out.push(perf_figure::render(spec, base, dir));
+    }
     out
 }
 
@@ -716,7 +722,7 @@ fn schematics(dir: &Path) -> Vec<FigureOutcome> {
 pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
     let (mut out, states, tradeoff_section, _) = evaluate_all(p, o, true, false)?;
     if o.studies.is_empty() {
-        out.figures.extend(schematics(&o.figures));
+        out.figures.extend(schematics(p, &o.figures));
     }
     report::write(
         p,

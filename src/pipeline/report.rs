@@ -220,7 +220,7 @@ pub fn write(
         })
         .collect();
     if !others.is_empty() {
-        let _ = writeln!(s, "## Schematics\n");
+        let _ = writeln!(s, "## Schematics and the cost of a step\n");
         for f in others {
             let _ = writeln!(s, "### {}: {}\n", f.id, f.title);
             if f.files.is_empty() {
@@ -231,6 +231,9 @@ pub fn write(
                 );
             } else {
                 let _ = writeln!(s, "![{}]({}.png)\n", f.id, f.id);
+            }
+            if f.id == "perf-scaling" {
+                let _ = writeln!(s, "{}\n", f.caption);
             }
         }
     }
