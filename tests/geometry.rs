@@ -170,7 +170,7 @@ fn biconcave_volume_reduced_volume_and_profile() {
     let profile = EvansFung::new();
     println!("Evans-Fung exact reduced volume {exact_v:.6}");
     assert!((exact_v - 0.64).abs() < 0.01);
-    let mut mid_err = Vec::new();
+    let (mut mid_err, mut vol_err, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
     for level in 2..=4 {
         let s = build(ShapeKind::Biconcave, Axis::Z, level);
         let (m, tab) = measures(&s);
@@ -204,11 +204,32 @@ fn biconcave_volume_reduced_volume_and_profile() {
         assert!((m.volume / (4.0 * PI / 3.0) - 1.0).abs() < 2e-3);
         assert!(ratio < 4.0, "element area ratio {ratio}");
         mid_err.push(mid);
+        vol_err.push((m.volume / (4.0 * PI / 3.0) - 1.0).abs());
+        ratios.push(ratio);
     }
     assert!(
         mid_err[2] < mid_err[0] / 4.0,
         "centroid distance does not converge: {mid_err:?}"
     );
+    let hs = [h(2), h(3), h(4)];
+    let mut t = Table::new(
+        "biconcave-profile",
+        &["quantity", "level 2", "3", "4", "rate"],
+        1e-6,
+    );
+    t.row(
+        "biconcave volume error, abs(V/(4 pi/3) - 1)",
+        &[vol_err.clone(), vec![rate(&hs, &vol_err)]].concat(),
+    );
+    t.row(
+        "biconcave element centroid off the Evans-Fung profile",
+        &[mid_err.clone(), vec![rate(&hs, &mid_err)]].concat(),
+    );
+    t.row(
+        "biconcave element-area ratio max/min (rate: its growth exponent)",
+        &[ratios.clone(), vec![rate(&hs, &ratios)]].concat(),
+    );
+    t.check();
 }
 
 /// Spheroid: volume 4 pi/3, semi-axes from the second moment, symmetry axis where asked.
