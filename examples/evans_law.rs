@@ -9,7 +9,7 @@
 //!
 //! whose isotropic tension is `T(s) = K (s^2 - 1)` (the shear term does no work under an
 //! isotropic stretch). It is an implementation of `rbcflow::membrane::StrainEnergy` and
-//! nothing else; `tests/membrane.rs` includes this file and gives it the tests of every
+//! nothing else; `tests/physics/membrane.rs` includes this file and gives it the tests of every
 //! term (forces, rigid motions, point Hessian) and the inflated-sphere check.
 //!
 //! `cargo run --release --example evans_law` prints the inflated-sphere check.

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Regenerates the README's table of checks (study, id, paper line, expectation, the
 profiles where each is evaluated) from pipeline.toml, in the pipeline's study order.
-tests/pipeline.rs (`readme_lists_every_check`) fails when the table is out of date."""
+tests/system/pipeline.rs (`readme_lists_every_check`) fails when the table is out of date."""
 import sys
 import tomllib
 from pathlib import Path

@@ -6,8 +6,8 @@
 #                                    start munged, slurmctld and slurmd, wait for the node
 #   scripts/slurm-local.sh stop     stop the three daemons started by `start`
 #   scripts/slurm-local.sh env      print the `export SLURM_CONF=...` the clients need
-#   scripts/slurm-local.sh test     start, run the Slurm test of tests/slurm.rs (ignored
-#                                    by default: `cargo test --release --test slurm --
+#   scripts/slurm-local.sh test     start, run the Slurm test of tests/system/slurm.rs (ignored
+#                                    by default: `cargo test --release --test system slurm:: --
 #                                    --ignored`), stop (also on failure)
 # Needs root (apt-get, the daemons). Nothing outside $RBCFLOW_SLURM_DIR is configured:
 # the clients find the configuration through $SLURM_CONF, /etc/slurm is left as it is.
@@ -121,7 +121,7 @@ case "${1:-}" in
         start
         trap stop EXIT
         start_s=$(date +%s)
-        cargo test --release --test slurm -- --ignored --nocapture
+        cargo test --release --test system slurm:: -- --ignored --nocapture
         echo "    slurm test: $(( $(date +%s) - start_s )) s"
         ;;
     *)

@@ -5,7 +5,7 @@
 #    Rust tests run use it, found through $RBCFLOW_PYTHON);
 # 2. runs the Rust test suite in release mode. Benchmarks are not run here;
 # 3. runs the Slurm test (`scripts/slurm-local.sh test`: installs slurm-wlm and munge if
-#    missing, starts a single-node Slurm, submits the tiny study of tests/slurm.rs through
+#    missing, starts a single-node Slurm, submits the tiny study of tests/system/slurm.rs through
 #    `rbcflow submit`, compares with a local run, stops Slurm; needs root). Skipped with
 #    RBCFLOW_SKIP_SLURM=1;
 # 4. runs the pipeline's `ci` profile (`rbcflow run --profile ci`), which fails when a check

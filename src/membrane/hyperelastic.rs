@@ -64,7 +64,7 @@ use crate::surface::SurfacePoint;
 
 /// A strain-energy function `w(I1, I2)` per unit reference area: what a hyperelastic
 /// law provides ([`Hyperelastic::with_law`] takes any). A new law is one implementation of
-/// this trait (`examples/evans_law.rs` is one, tested in `tests/membrane.rs`); to make it
+/// this trait (`examples/evans_law.rs` is one, tested in `tests/physics/membrane.rs`); to make it
 /// selectable in scene files it also becomes a variant of [`HyperelasticLaw`].
 pub trait StrainEnergy: Send + Sync + std::fmt::Debug {
     /// Short name ("skalak", ...).

@@ -56,7 +56,7 @@
 //! `Pi` the M-orthogonal projector onto `V_t`. Hence `F . w = q^T M w = (1/C_f) ||Pi
 //! q||_M^2 >= 0`: discrete sliding dissipates exactly. As `h -> 0` it converges to the
 //! pointwise `(I - n n) f` like the plain projection (same `O(h^2)`, 10-20 % larger
-//! constants: 15-25 %, `tests/membrane.rs`).
+//! constants: 15-25 %, `tests/physics/membrane.rs`).
 //!
 //! `Pi` by Lagrange multipliers, in two steps. First the M-orthogonal projection onto
 //! `ker C`,
@@ -86,7 +86,7 @@
 //! Schur complement; [`Sliding::projection_derivative`] and [`Sliding::mass_variation`] give
 //! the variations of `Pi u` and `M l` with the control points, so that `d(Pi(X) M(X)^-1
 //! F(X))/dX` is exact (`src/model/linearize.rs`; checked against central differences in
-//! `tests/membrane.rs` and `tests/dynamics.rs`).
+//! `tests/physics/membrane.rs` and `tests/physics/dynamics.rs`).
 
 use std::sync::{Arc, OnceLock};
 
@@ -477,7 +477,7 @@ impl Sliding {
     /// ```
     ///
     /// `mu_z = S^-1 C M^-1 g`, `H_S = d^2 S_h/dX^2 = dg/dX`. Checked against central
-    /// differences (`tests/membrane.rs`).
+    /// differences (`tests/physics/membrane.rs`).
     pub fn projection_derivative(&self, u: &[Point]) -> Result<Vec<f64>, MembraneError> {
         self.quad.check_field("field", u)?;
         let n = self.quad.n_control();

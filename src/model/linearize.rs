@@ -255,7 +255,7 @@ impl Model {
     /// left out as for every model) and `d(Pi)/dX [u]` the variation of the projector with
     /// the geometry at fixed `u` ([`Sliding::projection_derivative`]). That last term is
     /// not small: `Pi` removes the large tangential lipid velocity of tank-treading.
-    /// Checked against central differences of the mesh velocity (`tests/dynamics.rs`).
+    /// Checked against central differences of the mesh velocity (`tests/physics/dynamics.rs`).
     fn project_vesicle_mesh(
         &self,
         jac: &mut [f64],
@@ -288,7 +288,7 @@ impl Model {
     /// `H_SC = dF_SC/dX` ([`Model::density_derivative`]). The stiff part at small friction
     /// is `(1/C_f) Pi M^-1 H_SC` (eigenvalues of order `k_s/(C_f h^2)`); the other two
     /// terms are first order in the load and complete the exact derivative of `w`
-    /// (`tests/dynamics.rs`). Since `g . Pi = 0` the area rate of the stages is unchanged.
+    /// (`tests/physics/dynamics.rs`). Since `g . Pi = 0` the area rate of the stages is unchanged.
     pub(crate) fn add_sliding(
         &self,
         jac: &mut [f64],

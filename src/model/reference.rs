@@ -106,7 +106,7 @@
 //! in the discocyte's plane. Prolate about `y` (discocyte axis `z`, level 2, `C0 = 0`):
 //! semi-axes 0.9965, 0.9966, 1.4994, long axis along `y` to 1e-6, `W_H/(8 pi k_b)` =
 //! 1.077155 against the free relaxation's 1.077156, constraint force 1.3e-3 of the bending
-//! force: the free minimum, oriented (`tests/reference.rs`, 27 s).
+//! force: the free minimum, oriented (`tests/physics/reference.rs`, 27 s).
 
 use std::sync::Arc;
 

@@ -27,7 +27,7 @@
 //! vectors too; on the regular part of the mesh it is the planar lattice chart of the box
 //! spline.
 //!
-//! Accuracy and cost (`cargo test --release --test tracer -- --nocapture`, numbers in the
+//! Accuracy and cost (`cargo test --release --test physics tracer:: -- --nocapture`, numbers in the
 //! tests' doc): the layer turning about z over a sphere whose mesh turns at half its rate
 //! returns to its start within the surface's deviation from the sphere; the temporal
 //! self-convergence rate is 2. Cost (`rbcflow bench dynamics --levels 2`, field

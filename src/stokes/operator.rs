@@ -255,9 +255,9 @@ impl StokesSolver {
     /// the projected equation reads `(1 + lambda)/2 int u.n dS = int n.(rhs)`: the
     /// amplification `1/lambda` becomes `2/(1 + lambda)`. For lambda >= 1 the mode's
     /// eigenvalue `lambda` is already at least `(1 + lambda)/2` (the shift would double
-    /// the flux error at large lambda: measured, `tests/stokes.rs`), so nothing is added.
+    /// the flux error at large lambda: measured, `tests/physics/stokes.rs`), so nothing is added.
     ///
-    /// Measured (`tests/stokes.rs::deflating_the_volume_mode_removes_the_flux_error_at_small_lambda`,
+    /// Measured (`tests/physics/stokes.rs::deflating_the_volume_mode_removes_the_flux_error_at_small_lambda`,
     /// discocyte at level 2 under `f = n`, exact `u = 0`): the flux `(1/V) dV_h/dt` goes
     /// from 1.19e-2 to 2.4e-4 at lambda = 0.01, 1.2e-3 to 2.2e-4 at 0.1, 2.9e-4 to 1.7e-4
     /// at 0.417; `max |u|` from 4.8e-3 to 1.6e-3 at lambda = 0.01 (the rest is error

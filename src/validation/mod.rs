@@ -184,7 +184,7 @@ pub struct JefferySettings {
     /// forces negligible; the body is then nearly rigid through the viscosity ratio.
     pub shear_modulus: f64,
     /// Viscosity ratio; with `lambda = 1e3` the straining of the body is damped as
-    /// `1/lambda` (tests/dynamics.rs, `nearly_rigid_oblate_spheroid_rotates_as_jeffery`).
+    /// `1/lambda` (tests/physics/dynamics.rs, `nearly_rigid_oblate_spheroid_rotates_as_jeffery`).
     pub viscosity_ratio: f64,
     /// Shear rate (1/t*).
     pub rate: f64,

@@ -4,7 +4,7 @@
 //! turned by 0.6 pi (not a symmetry of the icosahedral mesh: the error includes the
 //! surface's deviation from the sphere).
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

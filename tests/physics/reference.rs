@@ -2,10 +2,10 @@
 //! (nodal) area conservation, `rbcflow::model::reference`. Run with `--nocapture` to see
 //! the measured numbers that the bounds are set against; `measure_quasi_spheres` (ignored)
 //! prints the numbers of `docs/design.md` (`LEVEL=2 C0=4 SYMMETRY=free cargo test
-//! --release --test reference -- --ignored --nocapture`; defaults level 2, C0 = 0,
+//! --release --test physics reference:: -- --ignored --nocapture`; defaults level 2, C0 = 0,
 //! axisymmetric).
 
-mod common;
+use crate::common;
 
 use common::build;
 use nalgebra::{Matrix3, Vector3};

@@ -1,6 +1,6 @@
 //! Dynamics: models, time integration, observables and scenes (issue 5), coarse (level 1-2).
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

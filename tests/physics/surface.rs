@@ -1,7 +1,7 @@
 //! Exactness of the Loop surface evaluation: invariance under subdivision, limit masks,
 //! C1 continuity across elements, and derivatives against finite differences.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 

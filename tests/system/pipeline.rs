@@ -2,7 +2,7 @@
 //! cache miss then hit, keys, `figures` and `check` from the cache only, the expectation
 //! logic and exit codes, the figure files, bad `pipeline.toml` files, a corrupt entry.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

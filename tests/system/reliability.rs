@@ -1,8 +1,8 @@
 //! Nothing lost, with real processes and signals: two `rbcflow run` on one cache, a case
 //! killed (SIGKILL) or stopped (SIGTERM, SIGINT) in its middle and resumed. The tiny
-//! pipeline of tests/pipeline.rs (level 1, a capsule from a sphere), a longer span.
+//! pipeline of tests/system/pipeline.rs (level 1, a capsule from a sphere), a longer span.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

@@ -1,7 +1,7 @@
 //! Geometry of the limit surfaces against exact answers: sphere area, volume and curvature
 //! with measured convergence rates, Gauss-Bonnet, the spheroid and the Evans-Fung shape.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

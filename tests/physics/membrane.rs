@@ -3,7 +3,7 @@
 //! solve, sliding, and the bilayer reference map. Run with `--nocapture` to see the measured
 //! numbers that the bounds are set against.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 use std::sync::Arc;
@@ -20,7 +20,7 @@ use rbcflow::Point;
 use common::build;
 
 /// A law added in one file (`examples/evans_law.rs`), tested like the built-in ones.
-#[path = "../examples/evans_law.rs"]
+#[path = "../../examples/evans_law.rs"]
 mod evans_law;
 
 /// The biconcave shape with every control point displaced by up to 0.02 per component

@@ -1,6 +1,6 @@
 //! The boundary integral solver against exact Stokes solutions on spheres.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::PI;
 

@@ -3,7 +3,7 @@
 //! real Slurm against a local `rbcflow run` (`scripts/slurm-local.sh test` starts a
 //! single-node Slurm and runs it; scripts/test.sh does).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;
