@@ -5,19 +5,19 @@
 
 mod common;
 
-#[path = "physics/geometry.rs"]
-mod geometry;
-#[path = "physics/surface.rs"]
-mod surface;
-#[path = "physics/stokes.rs"]
-mod stokes;
-#[path = "physics/membrane.rs"]
-mod membrane;
-#[path = "physics/tracer.rs"]
-mod tracer;
-#[path = "physics/reference.rs"]
-mod reference;
 #[path = "physics/dynamics.rs"]
 mod dynamics;
+#[path = "physics/geometry.rs"]
+mod geometry;
+#[path = "physics/membrane.rs"]
+mod membrane;
+#[path = "physics/reference.rs"]
+mod reference;
+#[path = "physics/stokes.rs"]
+mod stokes;
+#[path = "physics/surface.rs"]
+mod surface;
+#[path = "physics/tracer.rs"]
+mod tracer;
 #[path = "physics/validation.rs"]
 mod validation;

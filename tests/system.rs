@@ -6,10 +6,10 @@ mod common;
 
 #[path = "system/cli.rs"]
 mod cli;
-#[path = "system/pipeline.rs"]
-mod pipeline;
 #[path = "system/parsers.rs"]
 mod parsers;
+#[path = "system/pipeline.rs"]
+mod pipeline;
 #[path = "system/reliability.rs"]
 mod reliability;
 #[path = "system/slurm.rs"]

@@ -7,18 +7,18 @@
 //!   the accepted steps or the stop's time and reason ([`short_reason`]), and the count of
 //!   non-finite values written to the time series when there are any;
 //! - `y = QUANTITY`: the quantity's value on a light sequential scale over `range` (or the
-//!   values' range), logarithmic with `y_log`, the value written in the cell, with a
-//!   colour bar.
+//!   values' range), logarithmic with `y_log`, the value written in the cell
+//!   ([`cell_number`]; no colour bar: the numbers are the scale).
 //!
 //! A row has at most one case per model kind; a cell without a case stays white, and so
 //! does a value the scale cannot show (0 on a log scale is written "0", no value "-"). Used by
 //! the `extremes` study (one row per parameter corner).
 
 use super::config::PanelSpec;
-use super::expr::{format_number, Value};
+use super::expr::Value;
 use super::figures::{case_by_name, StudyData};
 use crate::model::ModelKind;
-use crate::plot::{colors, Axis, ColorBar, Fill, Panel, Rgb};
+use crate::plot::{colors, Axis, Fill, Panel, Rgb};
 
 /// The colour of a run that reached its end, and of one that stopped.
 const ENDED: Rgb = Rgb(170, 220, 170);
@@ -91,6 +91,20 @@ pub fn short_reason(error: &str) -> String {
     match (time(error), what) {
         (Some(t), Some(w)) => format!("{t}: {w}"),
         _ => error.chars().take(24).collect(),
+    }
+}
+
+/// A cell's value: three significant digits between 0.01 and 1000 (`0.0499`, `65.3`,
+/// `3174`), else two in scientific form (`5.1e-4`).
+pub fn cell_number(v: f64) -> String {
+    let a = v.abs();
+    if (1e-2..1e3).contains(&a) {
+        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.decimals$}")
+    } else if a >= 1e3 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.1e}")
     }
 }
 
@@ -207,7 +221,7 @@ pub fn matrix_panel(
             };
             (color, text + &warn)
         } else if usable(*v) {
-            (sequential(to_t(*v)), format_number(*v))
+            (sequential(to_t(*v)), cell_number(*v))
         } else if *v == 0.0 {
             (Rgb(255, 255, 255), "0".into())
         } else {
@@ -225,18 +239,6 @@ pub fn matrix_panel(
                 color,
             })
             .text((x, y), text, colors::BLACK);
-    }
-    if p.y != "outcome" && lo.is_finite() && hi.is_finite() && hi > lo {
-        panel = panel.colorbar(ColorBar {
-            min: lo,
-            max: hi,
-            label: if p.y_log {
-                format!("{} (log scale)", p.y)
-            } else {
-                p.y.clone()
-            },
-            colors: (0..=20).map(|i| sequential(i as f64 / 20.0)).collect(),
-        });
     }
     Ok(panel)
 }
@@ -287,6 +289,15 @@ mod tests {
             short_reason("interrupted by a signal"),
             "interrupted by a signal"
         );
+    }
+
+    #[test]
+    fn cell_numbers_are_short() {
+        assert_eq!(cell_number(0.049862), "0.0499");
+        assert_eq!(cell_number(65.2541), "65.3");
+        assert_eq!(cell_number(3174.1), "3174");
+        assert_eq!(cell_number(5.128e-4), "5.1e-4");
+        assert_eq!(cell_number(1.0), "1.00");
     }
 
     #[test]
