@@ -119,7 +119,14 @@ pub fn write(
             let _ = writeln!(s, "{}\n", f.caption);
         }
         let _ = writeln!(s, "### Checks\n");
-        let _ = writeln!(s, "| id | the paper (line) | measured | expectation | verdict | note |\n|---|---|---|---|---|---|");
+        if !rows.iter().any(|r| r.study == st.name) {
+            let _ = writeln!(
+                s,
+                "None: this study checks no statement of the paper (its figure and its case table are the result)."
+            );
+        } else {
+            let _ = writeln!(s, "| id | the paper (line) | measured | expectation | verdict | note |\n|---|---|---|---|---|---|");
+        }
         for r in rows.iter().filter(|r| r.study == st.name) {
             let measured: Vec<String> = r
                 .measured
