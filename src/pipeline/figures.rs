@@ -137,7 +137,8 @@ pub(crate) fn case_by_name<'a>(d: &'a StudyData, name: &str) -> &'a CaseDef {
         .expect("a present case is a case of the study")
 }
 
-fn num(q: Option<&Value>) -> f64 {
+/// The number of a quantity (NaN when absent or not a number).
+pub(crate) fn num(q: Option<&Value>) -> f64 {
     match q {
         Some(Value::Num(v)) => *v,
         _ => f64::NAN,

@@ -15,8 +15,7 @@
 //! the `extremes` study (one row per parameter corner).
 
 use super::config::PanelSpec;
-use super::expr::Value;
-use super::figures::{case_by_name, StudyData};
+use super::figures::{case_by_name, num, StudyData};
 use crate::model::ModelKind;
 use crate::plot::{colors, Axis, Fill, Panel, Rgb};
 
@@ -108,7 +107,7 @@ pub fn cell_number(v: f64) -> String {
     }
 }
 
-/// Three significant digits, without trailing zeros.
+/// Three decimals, trailing zeros removed (`0.413`, `2`).
 fn format_number_short(v: f64) -> String {
     let s = format!("{:.3}", v);
     let s = s.trim_end_matches('0').trim_end_matches('.');
@@ -126,13 +125,6 @@ pub fn sequential(t: f64) -> Rgb {
     let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
     let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
     Rgb(mix(240.0, 245.0), mix(246.0, 150.0), mix(255.0, 60.0))
-}
-
-fn num(q: Option<&Value>) -> f64 {
-    match q {
-        Some(Value::Num(v)) => *v,
-        _ => f64::NAN,
-    }
 }
 
 /// The matrix panel of `p` (module documentation); `panel` carries the letter and title.

@@ -665,7 +665,7 @@ pub fn run(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
     let mut figs = out.figures.clone();
     // Figures 1 and 8 are schematics: drawn with every run of the whole pipeline.
     if o.studies.is_empty() {
-        figs.extend(schematics(p, &o.figures));
+        figs.extend(other_figures(p, &o.figures));
     }
     report::write(p, o, &states, &out.rows, &figs, tradeoff_section.as_deref())?;
     match error {
@@ -679,7 +679,7 @@ pub fn run(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
 
 /// Figures 1 and 8 (schematics, no data), and `perf-scaling` when `[perf]` names the
 /// benchmark's records.
-fn schematics(p: &Pipeline, dir: &Path) -> Vec<FigureOutcome> {
+fn other_figures(p: &Pipeline, dir: &Path) -> Vec<FigureOutcome> {
     let mut out = Vec::new();
     type Draw = fn(&Path, &Path) -> Result<(), crate::plot::PlotError>;
     let list: [(&str, &str, Draw); 2] = [
@@ -722,7 +722,7 @@ fn schematics(p: &Pipeline, dir: &Path) -> Vec<FigureOutcome> {
 pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
     let (mut out, states, tradeoff_section, _) = evaluate_all(p, o, true, false)?;
     if o.studies.is_empty() {
-        out.figures.extend(schematics(p, &o.figures));
+        out.figures.extend(other_figures(p, &o.figures));
     }
     report::write(
         p,

@@ -80,43 +80,37 @@ pub fn render(spec: &PerfSpec, base: &Path, dir: &Path) -> FigureOutcome {
             return out;
         }
     };
-    let mut by_model: BTreeMap<&str, Vec<(f64, f64)>> = BTreeMap::new();
-    let mut kinds: Vec<(ModelKind, &str)> = Vec::new();
-    for r in &records {
-        let name = r.model.name();
-        if !kinds.iter().any(|k| k.0 == r.model) {
-            kinds.push((r.model, name));
-        }
-        by_model
-            .entry(name)
-            .or_default()
-            .push((r.control_points as f64, r.implicit_step_s_estimate));
-    }
+    // (control points, step estimate) of each model, by increasing control points.
+    let points = |kind: ModelKind| -> Vec<(f64, f64)> {
+        let mut pts: Vec<(f64, f64)> = records
+            .iter()
+            .filter(|r| r.model == kind)
+            .map(|r| (r.control_points as f64, r.implicit_step_s_estimate))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pts
+    };
     let mut step = Panel::new(
         Axis::log("control points n"),
         Axis::log("implicit step estimate (s)"),
     )
     .letter("(a)")
     .legend(true);
-    for (kind, name) in &kinds {
-        let mut pts = by_model[name].clone();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for kind in ModelKind::ALL {
+        let pts = points(kind);
+        let name = kind.name();
         let label = match pts.len() {
-            0 | 1 => name.to_string(),
+            0 => continue,
+            1 => name.to_string(),
             k => format!("{name}: slope {:.2}", slope(pts[k - 2], pts[k - 1])),
         };
-        step = step.series(Series::line_points(model_color(*kind), pts).label(label));
+        step = step.series(Series::line_points(model_color(kind), pts).label(label));
     }
-    if let Some(pts) = by_model.get(ModelKind::Capsule.name()) {
-        let (lo, hi) = pts
-            .iter()
-            .fold((f64::INFINITY, 0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let anchor = pts.iter().copied().max_by(|a, b| a.0.total_cmp(&b.0));
-        if let Some((xa, ya)) = anchor.filter(|_| hi > lo) {
-            for (p, label, grey) in [(2.0, "n^2", colors::GREY), (3.0, "n^3", Rgb(180, 180, 180))] {
-                let line = [lo, hi].map(|x| (x, ya * (x / xa).powf(p)));
-                step = step.series(Series::dashed(grey, line).label(label));
-            }
+    // Sorted by control points: the guides span the capsule's range, through its last point.
+    if let [(lo, _), .., (xa, ya)] = points(ModelKind::Capsule).as_slice() {
+        for (p, label, grey) in [(2.0, "n^2", colors::GREY), (3.0, "n^3", Rgb(180, 180, 180))] {
+            let line = [*lo, *xa].map(|x| (x, ya * (x / xa).powf(p)));
+            step = step.series(Series::dashed(grey, line).label(label));
         }
     }
     let mut mem: BTreeMap<usize, (f64, f64)> = BTreeMap::new();
