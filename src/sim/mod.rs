@@ -45,10 +45,13 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 mod schemes;
+mod system;
+#[cfg(test)]
+mod tests;
 
-use crate::mesh::Point;
-use crate::model::{Evaluation, Model, ModelError, State};
+use crate::model::{Evaluation, ModelError, State};
 use schemes::{Attempt, StepContext, Stepper};
+pub use system::{Jacobian, Rate, Solve, System};
 
 /// The time scheme (module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -228,21 +231,23 @@ pub struct StepStats {
     pub largest_step: f64,
 }
 
-/// What the observer sees at an output time: the state and its evaluation.
-pub struct Checkpoint<'a> {
+/// What the observer sees at an output time: the state and its evaluation (by default the
+/// membrane model's).
+pub struct Checkpoint<'a, S = State, E = Evaluation> {
     pub time: f64,
     /// Whether `time` is `t0`, an output time or `t_end` (otherwise an intermediate accepted
     /// step, reported for observers that integrate along the run, like surface tracers).
     pub output: bool,
-    pub state: &'a State,
-    pub evaluation: &'a Evaluation,
+    pub state: &'a S,
+    pub evaluation: &'a E,
     pub stats: &'a StepStats,
     /// The controller's proposal for the next step (what [`Resume::next_step`] restores).
     pub next_step: f64,
 }
 
 /// Where an interrupted run continues: the controller's step proposal, the counters, and
-/// the area and volume at the run's true start (the drift references).
+/// the area and volume at the run's true start (the drift references; unused for a system
+/// without them, [`System::area_volume`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Resume {
     pub next_step: f64,
@@ -251,21 +256,24 @@ pub struct Resume {
     pub volume0: f64,
 }
 
-/// Integrates `model` from `state` over `[t0, t_end]`, calling `observe` at `t0` and after
-/// every accepted step; the checkpoints at `t0`, at every time in `outputs` (sorted, within
-/// `(t0, t_end]`) and at `t_end` have `output` set. The observer returns `false` to stop
-/// early. Volume and area drift are checked at every accepted step against
-/// `volume0`/`area0` (the values at `t0`).
-pub fn integrate(
-    model: &Model,
-    state: State,
+/// The observer's view of a checkpoint of `S`.
+pub type CheckpointOf<'a, S> = Checkpoint<'a, <S as System>::State, <S as System>::Evaluation>;
+
+/// Integrates `system` (a [`crate::model::Model`], or any [`System`]) from `state` over
+/// `[t0, t_end]`, calling `observe` at `t0` and after every accepted step; the checkpoints
+/// at `t0`, at every time in `outputs` (sorted, within `(t0, t_end]`) and at `t_end` have
+/// `output` set. The observer returns `false` to stop early. Volume and area drift are
+/// checked at every accepted step against `volume0`/`area0` (the values at `t0`).
+pub fn integrate<S: System>(
+    system: &S,
+    state: S::State,
     t0: f64,
     t_end: f64,
     outputs: &[f64],
     params: &StepParams,
-    observe: impl FnMut(&Checkpoint) -> bool,
-) -> Result<(State, StepStats), SimError> {
-    integrate_resumed(model, state, t0, t_end, outputs, params, None, observe)
+    observe: impl FnMut(&CheckpointOf<S>) -> bool,
+) -> Result<(S::State, StepStats), SimError> {
+    integrate_resumed(system, state, t0, t_end, outputs, params, None, observe)
 }
 
 /// [`integrate`], continuing an interrupted run when `resume` is given: the first step
@@ -274,23 +282,17 @@ pub fn integrate(
 /// continuation repeats the uninterrupted run's steps; the linearly implicit one starts
 /// with a fresh Jacobian, so it agrees to within the error tolerance only.
 #[allow(clippy::too_many_arguments)]
-pub fn integrate_resumed(
-    model: &Model,
-    state: State,
+pub fn integrate_resumed<S: System>(
+    system: &S,
+    state: S::State,
     t0: f64,
     t_end: f64,
     outputs: &[f64],
     params: &StepParams,
     resume: Option<Resume>,
-    mut observe: impl FnMut(&Checkpoint) -> bool,
-) -> Result<(State, StepStats), SimError> {
+    mut observe: impl FnMut(&CheckpointOf<S>) -> bool,
+) -> Result<(S::State, StepStats), SimError> {
     params.validate()?;
-    let quad = model.quadrature().clone();
-    let measure = |x: &[Point]| -> Result<(f64, f64), ModelError> {
-        let a = crate::membrane::area::area(&quad, x, None)?;
-        let v = crate::membrane::area::volume(&quad, x, None)?;
-        Ok((a, v))
-    };
     let mut stats = resume.map(|r| r.stats).unwrap_or(StepStats {
         smallest_step: f64::INFINITY,
         ..StepStats::default()
@@ -299,11 +301,14 @@ pub fn integrate_resumed(
         |time: f64, step: usize| move |source: ModelError| SimError::Model { time, step, source };
     let (area0, volume0) = match resume {
         Some(r) => (r.area0, r.volume0),
-        None => measure(&state.positions).map_err(wrap(t0, 0))?,
+        None => system
+            .area_volume(&state)
+            .map_err(wrap(t0, 0))?
+            .unwrap_or((f64::NAN, f64::NAN)),
     };
-    let mut y = state.flatten();
+    let mut y = system.flatten(&state);
     let mut st = state;
-    let mut ev = model.evaluate(&st).map_err(wrap(t0, 0))?;
+    let mut ev = system.evaluate(&st, None, false).map_err(wrap(t0, 0))?;
     stats.evaluations += 1;
     let first_step = resume.map_or(params.initial_step, |r| r.next_step);
     if !observe(&Checkpoint {
@@ -327,8 +332,7 @@ pub fn integrate_resumed(
     // `h_ctrl`: the controller's proposal; `h`: the step tried (capped and clipped).
     let mut h_ctrl = first_step.min(params.max_step);
     let mut h;
-    let n_pos = 3 * st.positions.len();
-    let mut l_min = model.shortest_edge(&st.positions);
+    let mut l_min = system.displacement_length(&st);
     let mut steps = 0usize;
     let mut stepper = match params.scheme {
         Scheme::Explicit => Stepper::Explicit,
@@ -344,11 +348,7 @@ pub fn integrate_resumed(
         steps += 1;
         let step_no = stats.accepted + 1;
         // Caps.
-        let vmax = ev
-            .mesh_velocity
-            .iter()
-            .map(|v| v.norm())
-            .fold(0.0, f64::max);
+        let vmax = ev.max_speed();
         if !vmax.is_finite() {
             return Err(SimError::Diverged {
                 time: t,
@@ -389,8 +389,8 @@ pub fn integrate_resumed(
             step: step_no,
         };
         let outcome = match &mut stepper {
-            Stepper::Explicit => schemes::bs32_attempt(model, &y, &ev, ctx, &mut stats)?,
-            Stepper::Implicit(ros) => ros.attempt(model, (&y, &st, &mut ev), ctx, &mut stats)?,
+            Stepper::Explicit => schemes::bs32_attempt(system, &y, &ev, ctx, &mut stats)?,
+            Stepper::Implicit(ros) => ros.attempt(system, (&y, &st, &mut ev), ctx, &mut stats)?,
         };
         let (accepted, ratio) = match outcome {
             Attempt::Degenerate if h > params.min_step * 4.0 => {
@@ -403,11 +403,7 @@ pub fn integrate_resumed(
                 return Err(SimError::Diverged {
                     time: t + h,
                     step: step_no,
-                    quantity: if index < n_pos {
-                        "control-point position"
-                    } else {
-                        "bilayer reference map"
-                    },
+                    quantity: system.component_name(index),
                     value: f64::NAN,
                     limit: f64::INFINITY,
                 })
@@ -446,29 +442,23 @@ pub fn integrate_resumed(
         stats.smallest_step = stats.smallest_step.min(h);
         stats.largest_step = stats.largest_step.max(h);
         y = y_new;
-        st = model.unflatten(&y).map_err(wrap(t, step_no))?;
+        st = system.unflatten(&y).map_err(wrap(t, step_no))?;
         ev = e4;
-        l_min = model.shortest_edge(&st.positions);
-        let (a, v) = measure(&st.positions).map_err(wrap(t, step_no))?;
-        let dv = v / volume0 - 1.0;
-        if dv.abs() > params.max_volume_drift || !dv.is_finite() {
-            return Err(SimError::Diverged {
-                time: t,
-                step: step_no,
-                quantity: "volume drift |V/V0 - 1|",
-                value: dv.abs(),
-                limit: params.max_volume_drift,
-            });
-        }
-        let da = a / area0 - 1.0;
-        if da.abs() > params.max_area_drift || !da.is_finite() {
-            return Err(SimError::Diverged {
-                time: t,
-                step: step_no,
-                quantity: "area drift |A/A0 - 1|",
-                value: da.abs(),
-                limit: params.max_area_drift,
-            });
+        l_min = system.displacement_length(&st);
+        if let Some((a, v)) = system.area_volume(&st).map_err(wrap(t, step_no))? {
+            let at = (t, step_no);
+            check_drift(
+                "volume drift |V/V0 - 1|",
+                v / volume0 - 1.0,
+                params.max_volume_drift,
+                at,
+            )?;
+            check_drift(
+                "area drift |A/A0 - 1|",
+                a / area0 - 1.0,
+                params.max_area_drift,
+                at,
+            )?;
         }
         let proposed = h * factor;
         // A step shortened to land on an output time says little about the next one: keep
@@ -497,4 +487,23 @@ pub fn integrate_resumed(
         }
     }
     Ok((st, stats))
+}
+
+/// `Ok` when `|drift| <= limit`, otherwise [`SimError::Diverged`] at `(time, step)`.
+fn check_drift(
+    quantity: &'static str,
+    drift: f64,
+    limit: f64,
+    (time, step): (f64, usize),
+) -> Result<(), SimError> {
+    if drift.abs() > limit || !drift.is_finite() {
+        return Err(SimError::Diverged {
+            time,
+            step,
+            quantity,
+            value: drift.abs(),
+            limit,
+        });
+    }
+    Ok(())
 }

@@ -1,7 +1,8 @@
 //! One attempted step of each scheme (the step-size control is in [`super::integrate`]).
 
+use super::system::{Jacobian, Rate, Solve, System};
 use super::{SimError, StepStats};
-use crate::model::{Evaluation, EvaluationHints, Linearization, Model, ModelError, State};
+use crate::model::ModelError;
 
 /// Where and how large the attempted step is.
 #[derive(Clone, Copy)]
@@ -16,8 +17,8 @@ pub(super) struct StepContext {
     pub step: usize,
 }
 
-/// What an attempted step produced.
-pub(super) enum Attempt {
+/// What an attempted step produced (`E`: the system's evaluation).
+pub(super) enum Attempt<E> {
     /// A stage geometry was degenerate: retry with a smaller step.
     Degenerate,
     /// A proposed state value is not finite (flat index).
@@ -27,18 +28,18 @@ pub(super) enum Attempt {
     /// The proposal, its evaluation, and the error ratio `err / tolerance`.
     Done {
         y: Vec<f64>,
-        evaluation: Box<Evaluation>,
+        evaluation: Box<E>,
         ratio: f64,
     },
 }
 
-/// The scheme with its state between steps.
-pub(super) enum Stepper {
+/// The scheme with its state between steps (`J`: the system's linearisation).
+pub(super) enum Stepper<J> {
     Explicit,
-    Implicit(Ros2),
+    Implicit(Ros2<J>),
 }
 
-impl Stepper {
+impl<J> Stepper<J> {
     /// The power `q` in `err ~ h^q` of the local error estimate (`p + 1` for an estimate of
     /// order `p`): the controller exponent is `1/q`.
     pub(super) fn error_power(&self) -> f64 {
@@ -72,19 +73,19 @@ fn is_geometric(e: &ModelError) -> bool {
     )
 }
 
-/// Evaluates the rate at the flat state `y` (with `hints`, [`Model::evaluate_with`]):
-/// `Ok(None)` for a degenerate geometry.
-fn evaluate(
-    model: &Model,
+/// Evaluates the rate at the flat state `y` (with the hints `near` and `keep`,
+/// [`System::evaluate`]): `Ok(None)` for a degenerate geometry.
+fn evaluate<S: System>(
+    system: &S,
     y: &[f64],
     (time, step): (f64, usize),
-    hints: EvaluationHints,
+    (near, keep): (Option<&S::Jacobian>, bool),
     stats: &mut StepStats,
-) -> Result<Option<Evaluation>, SimError> {
+) -> Result<Option<S::Evaluation>, SimError> {
     stats.evaluations += 1;
     let wrap = |source: ModelError| SimError::Model { time, step, source };
-    let s = model.unflatten(y).map_err(wrap)?;
-    match model.evaluate_with(&s, hints) {
+    let s = system.unflatten(y).map_err(wrap)?;
+    match system.evaluate(&s, near, keep) {
         Ok(e) => Ok(Some(e)),
         Err(e) if is_geometric(&e) => Ok(None),
         Err(e) => Err(wrap(e)),
@@ -96,23 +97,23 @@ fn non_finite(y: &[f64]) -> Option<usize> {
 }
 
 /// Bogacki-Shampine 3(2) (module documentation of [`super`]); `ev` is `F(y)` (FSAL).
-pub(super) fn bs32_attempt(
-    model: &Model,
+pub(super) fn bs32_attempt<S: System>(
+    system: &S,
     y: &[f64],
-    ev: &Evaluation,
+    ev: &S::Evaluation,
     ctx: StepContext,
     stats: &mut StepStats,
-) -> Result<Attempt, SimError> {
+) -> Result<Attempt<S::Evaluation>, SimError> {
     let StepContext {
         h,
         tolerance,
         t,
         step,
     } = ctx;
-    let k1 = &ev.rate;
-    let plain = EvaluationHints::default();
+    let k1 = ev.rate();
+    let plain = (None, false);
     let Some(e2) = evaluate(
-        model,
+        system,
         &axpy(y, &[(0.5 * h, k1)]),
         (t + 0.5 * h, step),
         plain,
@@ -121,9 +122,9 @@ pub(super) fn bs32_attempt(
     else {
         return Ok(Attempt::Degenerate);
     };
-    let k2 = &e2.rate;
+    let k2 = e2.rate();
     let Some(e3) = evaluate(
-        model,
+        system,
         &axpy(y, &[(0.75 * h, k2)]),
         (t + 0.75 * h, step),
         plain,
@@ -132,7 +133,7 @@ pub(super) fn bs32_attempt(
     else {
         return Ok(Attempt::Degenerate);
     };
-    let k3 = &e3.rate;
+    let k3 = e3.rate();
     let y_new = axpy(
         y,
         &[
@@ -144,10 +145,10 @@ pub(super) fn bs32_attempt(
     if let Some(index) = non_finite(&y_new) {
         return Ok(Attempt::NonFinite { index });
     }
-    let Some(e4) = evaluate(model, &y_new, (t + h, step), plain, stats)? else {
+    let Some(e4) = evaluate(system, &y_new, (t + h, step), plain, stats)? else {
         return Ok(Attempt::Degenerate);
     };
-    let k4 = &e4.rate;
+    let k4 = e4.rate();
     let mut err = 0.0f64;
     for i in 0..y.len() {
         let e =
@@ -177,20 +178,21 @@ const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
 /// Order 2 for any `J` (expand `k1 = F + gamma h J F`, `k2 = -F + h F'F - 3 gamma h J F`:
 /// the `J` terms cancel in `y_{n+1} = y_n + h F + h^2/2 F'F + O(h^3)`). With the exact
 /// Jacobian the stability function is L-stable, so a step is bound by accuracy only.
-/// `J` is [`Model::linearize`], refreshed every `every` accepted steps and after a rejected
+/// `J` is [`System::linearize`], refreshed every `every` accepted steps and after a rejected
 /// step taken with an older `J`; `W` is factorised for every attempted step size. The
-/// evaluation at an accepted `y_{n+1}` keeps its Stokes operator when `J` is due at the
-/// next step, and the linearisation there reuses it ([`Model::linearize_with`]); every
-/// evaluation of the step preconditions its tension solve with the Schur complement of `J`
-/// ([`crate::model::EvaluationHints`]).
-pub(super) struct Ros2 {
+/// evaluation at an accepted `y_{n+1}` keeps what the linearisation can reuse when `J` is
+/// due at the next step (for the membrane model its Stokes operator,
+/// [`crate::model::Model::linearize_with`]); every evaluation of the step is given `J` as a
+/// preconditioner (for the membrane model, of the tension solve,
+/// [`crate::model::EvaluationHints`]).
+pub(super) struct Ros2<J> {
     every: usize,
-    lin: Option<Linearization>,
+    lin: Option<J>,
     /// Accepted steps since `lin` was computed.
     age: usize,
 }
 
-impl Ros2 {
+impl<J: Jacobian> Ros2<J> {
     pub(super) fn new(every: usize) -> Self {
         Self {
             every,
@@ -209,23 +211,22 @@ impl Ros2 {
         }
     }
 
-    pub(super) fn attempt(
+    pub(super) fn attempt<S: System<Jacobian = J>>(
         &mut self,
-        model: &Model,
-        (y, state, ev): (&[f64], &State, &mut Evaluation),
+        system: &S,
+        (y, state, ev): (&[f64], &S::State, &mut S::Evaluation),
         ctx: StepContext,
         stats: &mut StepStats,
-    ) -> Result<Attempt, SimError> {
+    ) -> Result<Attempt<S::Evaluation>, SimError> {
         let StepContext {
             h,
             tolerance,
             t,
             step,
         } = ctx;
-        let operator = ev.take_operator();
         if self.lin.is_none() || self.age >= self.every {
-            let lin = model
-                .linearize_with(state, Some(&ev.bilayer_velocity), operator.as_deref())
+            let lin = system
+                .linearize(state, ev)
                 .map_err(|source| SimError::Model {
                     time: t,
                     step,
@@ -234,22 +235,20 @@ impl Ros2 {
             stats.jacobians += 1;
             self.lin = Some(lin);
             self.age = 0;
+        } else {
+            ev.release();
         }
-        let w = self.lin.as_ref().expect("set above").factor(GAMMA * h);
-        let k1 = w.solve(&ev.rate);
+        let lin = self.lin.as_ref().expect("set above");
+        let w = lin.factor(GAMMA * h);
+        let k1 = w.solve(ev.rate());
         let y2 = axpy(y, &[(h, &k1)]);
         if let Some(index) = non_finite(&y2) {
             return Ok(Attempt::NonFinite { index });
         }
-        drop(operator);
-        let hints = EvaluationHints {
-            linearization: self.lin.as_ref(),
-            keep_operator: false,
-        };
-        let Some(e2) = evaluate(model, &y2, (t + h, step), hints, stats)? else {
+        let Some(e2) = evaluate(system, &y2, (t + h, step), (Some(lin), false), stats)? else {
             return Ok(Attempt::Degenerate);
         };
-        let rhs = axpy(&e2.rate, &[(-2.0, &k1)]);
+        let rhs = axpy(e2.rate(), &[(-2.0, &k1)]);
         let k2 = w.solve(&rhs);
         let y_new = axpy(y, &[(1.5 * h, &k1), (0.5 * h, &k2)]);
         if let Some(index) = non_finite(&y_new) {
@@ -266,11 +265,8 @@ impl Ros2 {
             return Ok(Attempt::Rejected { ratio });
         }
         // Accepted, this step ages `J` by one: keep the operator if `J` is due next.
-        let hints = EvaluationHints {
-            keep_operator: self.age + 1 >= self.every,
-            ..hints
-        };
-        let Some(e_new) = evaluate(model, &y_new, (t + h, step), hints, stats)? else {
+        let keep = self.age + 1 >= self.every;
+        let Some(e_new) = evaluate(system, &y_new, (t + h, step), (Some(lin), keep), stats)? else {
             return Ok(Attempt::Degenerate);
         };
         Ok(Attempt::Done {

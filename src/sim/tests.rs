@@ -1,0 +1,391 @@
+//! The schemes and the step control on small ODEs with exact solutions (milliseconds).
+//!
+//! - Fixed steps (tolerance so loose that every step is accepted, `initial_step = max_step
+//!   = h`, `h = 2^-k` so that output times are hit exactly): the global error at `t = 1`
+//!   converges at order 3 for Bogacki-Shampine and 2 for ROS2, with the exact `J`, with
+//!   `J = 0`, with a wrong `J` and with a `J` never refreshed (the W-method property).
+//! - The embedded estimates: the local error estimate of one step scales as `h^3` (BS3(2))
+//!   and `h^2` (ROS2), the powers the controller uses ([`Stepper::error_power`]).
+//! - Step control on a stiff problem: ROS2 steps by accuracy, the explicit scheme by its
+//!   stability bound.
+//! - An interrupted explicit run continued from its [`Resume`] repeats the uninterrupted
+//!   run bit for bit.
+
+use super::schemes::{self, Attempt, StepContext, Stepper};
+use super::*;
+use crate::linalg::dense::DenseLu;
+
+/// `dy/dt = rate(y)` with the linearisation `jacobian(y)` (row-major, possibly wrong on
+/// purpose: ROS2 must keep its order for any `J`).
+struct Ode {
+    rate: fn(&[f64]) -> Vec<f64>,
+    jacobian: fn(&[f64]) -> Vec<f64>,
+    /// The initial value at `t = 0` and the exact solution from it.
+    y0: &'static [f64],
+    exact: fn(f64) -> Vec<f64>,
+}
+
+/// The rotation with the linearisation `jacobian`.
+fn rotation_ode(jacobian: fn(&[f64]) -> Vec<f64>) -> Ode {
+    Ode {
+        rate: rotation,
+        jacobian,
+        y0: &[1.0, 0.0],
+        exact: rotation_exact,
+    }
+}
+
+/// The Riccati equation with its exact linearisation.
+fn riccati_ode() -> Ode {
+    Ode {
+        rate: riccati,
+        jacobian: riccati_j,
+        y0: &[1.0],
+        exact: riccati_exact,
+    }
+}
+
+struct OdeRate(Vec<f64>);
+
+struct DenseJ {
+    n: usize,
+    j: Vec<f64>,
+}
+
+impl Rate for OdeRate {
+    fn rate(&self) -> &[f64] {
+        &self.0
+    }
+    fn max_speed(&self) -> f64 {
+        self.0.iter().map(|v| v.abs()).fold(0.0, f64::max)
+    }
+}
+
+impl Jacobian for DenseJ {
+    type Factor = DenseLu;
+    fn factor(&self, c: f64) -> DenseLu {
+        let n = self.n;
+        let w: Vec<f64> = (0..n * n)
+            .map(|k| f64::from(u8::from(k / n == k % n)) - c * self.j[k])
+            .collect();
+        DenseLu::from_row_major(n, &w)
+    }
+}
+
+impl Solve for DenseLu {
+    fn solve(&self, b: &[f64]) -> Vec<f64> {
+        DenseLu::solve(self, b)
+    }
+}
+
+impl System for Ode {
+    type State = Vec<f64>;
+    type Evaluation = OdeRate;
+    type Jacobian = DenseJ;
+
+    fn flatten(&self, state: &Vec<f64>) -> Vec<f64> {
+        state.clone()
+    }
+    fn unflatten(&self, y: &[f64]) -> Result<Vec<f64>, ModelError> {
+        Ok(y.to_vec())
+    }
+    fn evaluate(&self, y: &Vec<f64>, _: Option<&DenseJ>, _: bool) -> Result<OdeRate, ModelError> {
+        Ok(OdeRate((self.rate)(y)))
+    }
+    fn linearize(&self, y: &Vec<f64>, _: &mut OdeRate) -> Result<DenseJ, ModelError> {
+        Ok(DenseJ {
+            n: y.len(),
+            j: (self.jacobian)(y),
+        })
+    }
+    fn displacement_length(&self, _: &Vec<f64>) -> f64 {
+        f64::INFINITY
+    }
+    fn area_volume(&self, _: &Vec<f64>) -> Result<Option<(f64, f64)>, ModelError> {
+        Ok(None)
+    }
+    fn component_name(&self, _: usize) -> &'static str {
+        "y"
+    }
+}
+
+/// `u' = v, v' = -u` from `(1, 0)`: `(cos t, -sin t)`.
+fn rotation(y: &[f64]) -> Vec<f64> {
+    vec![y[1], -y[0]]
+}
+fn rotation_j(_: &[f64]) -> Vec<f64> {
+    vec![0.0, 1.0, -1.0, 0.0]
+}
+fn rotation_exact(t: f64) -> Vec<f64> {
+    vec![t.cos(), -t.sin()]
+}
+
+/// `y' = -y^2` from `1`: `1/(1 + t)`.
+fn riccati(y: &[f64]) -> Vec<f64> {
+    vec![-y[0] * y[0]]
+}
+fn riccati_j(y: &[f64]) -> Vec<f64> {
+    vec![-2.0 * y[0]]
+}
+fn riccati_exact(t: f64) -> Vec<f64> {
+    vec![1.0 / (1.0 + t)]
+}
+
+fn zero_j(y: &[f64]) -> Vec<f64> {
+    vec![0.0; y.len() * y.len()]
+}
+/// A wrong `J` for the rotation: twice the true one, and transposed.
+fn rotation_wrong_j(_: &[f64]) -> Vec<f64> {
+    vec![0.0, -2.0, 2.0, 0.0]
+}
+
+/// `u' = -k (u - cos s), s' = 1` from `(1, 0)`, `k = STIFF_K`: a stiff relaxation onto a
+/// slow forcing; `u = (k^2 cos t + k sin t)/(k^2 + 1) + e^{-k t}/(k^2 + 1)`.
+const STIFF_K: f64 = 1e4;
+fn stiff(y: &[f64]) -> Vec<f64> {
+    vec![-STIFF_K * (y[0] - y[1].cos()), 1.0]
+}
+fn stiff_j(y: &[f64]) -> Vec<f64> {
+    vec![-STIFF_K, -STIFF_K * y[1].sin(), 0.0, 0.0]
+}
+fn stiff_exact(t: f64) -> Vec<f64> {
+    let k = STIFF_K;
+    let d = k * k + 1.0;
+    vec![(k * k * t.cos() + k * t.sin() + (-k * t).exp()) / d, t]
+}
+
+/// Steps of exactly `h` (every step accepted).
+fn fixed(h: f64, scheme: Scheme, jacobian_every: usize) -> StepParams {
+    StepParams {
+        initial_step: h,
+        max_step: h,
+        min_step: h,
+        tolerance: 1e300,
+        scheme,
+        jacobian_every,
+        ..StepParams::default()
+    }
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The global errors at `t = 1` with steps `2^-k`, `k` in `levels`, and the observed orders
+/// `log2(e(h) / e(h/2))`.
+fn orders(ode: &Ode, scheme: Scheme, jacobian_every: usize) -> (Vec<f64>, Vec<f64>) {
+    let errors: Vec<f64> = (3..=7)
+        .map(|k| {
+            let h = 0.5f64.powi(k);
+            let (y, stats) = integrate(
+                ode,
+                ode.y0.to_vec(),
+                0.0,
+                1.0,
+                &[],
+                &fixed(h, scheme, jacobian_every),
+                |_| true,
+            )
+            .expect("the run ends");
+            assert_eq!(stats.accepted, 1 << k, "h = {h}: fixed steps");
+            assert_eq!(stats.rejected, 0);
+            max_diff(&y, &(ode.exact)(1.0))
+        })
+        .collect();
+    let rates = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+    (errors, rates)
+}
+
+fn assert_order(name: &str, (errors, rates): (Vec<f64>, Vec<f64>), order: f64) {
+    eprintln!("{name}: errors {errors:?}, observed orders {rates:.3?}");
+    let last = rates.last().copied().unwrap();
+    assert!(
+        (last - order).abs() < 0.1,
+        "{name}: observed order {last:.3} at the finest steps, expected {order}"
+    );
+}
+
+#[test]
+fn bogacki_shampine_converges_at_order_three() {
+    let ex = Scheme::Explicit;
+    let rotation = rotation_ode(rotation_j);
+    assert_order("BS3 rotation", orders(&rotation, ex, 1), 3.0);
+    assert_order("BS3 riccati", orders(&riccati_ode(), ex, 1), 3.0);
+}
+
+#[test]
+fn ros2_converges_at_order_two_for_any_jacobian() {
+    let li = Scheme::LinearlyImplicit;
+    let cases = [
+        ("ROS2 rotation, exact J", rotation_ode(rotation_j), 1),
+        ("ROS2 rotation, J = 0", rotation_ode(zero_j), 1),
+        ("ROS2 rotation, wrong J", rotation_ode(rotation_wrong_j), 1),
+        ("ROS2 riccati, exact J", riccati_ode(), 1),
+        ("ROS2 riccati, J every 4 steps", riccati_ode(), 4),
+        ("ROS2 riccati, J of y0 only", riccati_ode(), usize::MAX),
+    ];
+    for (name, ode, every) in cases {
+        assert_order(name, orders(&ode, li, every), 2.0);
+    }
+}
+
+/// The error ratio of one step of size `h` from `y0` at tolerance 1 (the estimate itself).
+fn one_step_estimate(ode: &Ode, scheme: Scheme, h: f64) -> f64 {
+    let y0 = ode.y0;
+    let mut stats = StepStats::default();
+    let ctx = StepContext {
+        h,
+        tolerance: 1.0,
+        t: 0.0,
+        step: 1,
+    };
+    let y0v = y0.to_vec();
+    let mut ev = ode.evaluate(&y0v, None, false).unwrap();
+    let attempt = match scheme {
+        Scheme::Explicit => schemes::bs32_attempt(ode, y0, &ev, ctx, &mut stats),
+        Scheme::LinearlyImplicit => {
+            schemes::Ros2::new(1).attempt(ode, (y0, &y0v, &mut ev), ctx, &mut stats)
+        }
+    };
+    match attempt.unwrap() {
+        Attempt::Done { ratio, .. } | Attempt::Rejected { ratio } => ratio,
+        _ => panic!("a step of the riccati equation cannot fail"),
+    }
+}
+
+#[test]
+fn the_error_estimates_scale_as_the_controller_assumes() {
+    let ric = riccati_ode();
+    for (scheme, stepper) in [
+        (Scheme::Explicit, Stepper::<DenseJ>::Explicit),
+        (
+            Scheme::LinearlyImplicit,
+            Stepper::Implicit(schemes::Ros2::new(1)),
+        ),
+    ] {
+        let e: Vec<f64> = (4..=8)
+            .map(|k| one_step_estimate(&ric, scheme, 0.5f64.powi(k)))
+            .collect();
+        let powers: Vec<f64> = e.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+        eprintln!("{scheme:?}: estimates {e:?}, powers {powers:.3?}");
+        let last = *powers.last().unwrap();
+        assert!(
+            (last - stepper.error_power()).abs() < 0.1,
+            "{scheme:?}: the estimate scales as h^{last:.3}, the controller assumes h^{}",
+            stepper.error_power()
+        );
+    }
+}
+
+/// An adaptive run of the stiff problem over `[0, 1]` at tolerance `tol`: the error at the
+/// end and the steps taken (accepted, rejected).
+fn stiff_run(scheme: Scheme, tol: f64, jacobian_every: usize) -> (f64, usize, usize) {
+    let ode = Ode {
+        rate: stiff,
+        jacobian: stiff_j,
+        y0: &[1.0, 0.0],
+        exact: stiff_exact,
+    };
+    let params = StepParams {
+        tolerance: tol,
+        initial_step: 1e-6,
+        max_step: 1.0,
+        min_step: 1e-12,
+        scheme,
+        jacobian_every,
+        ..StepParams::default()
+    };
+    let (y, stats) =
+        integrate(&ode, vec![1.0, 0.0], 0.0, 1.0, &[], &params, |_| true).expect("the run ends");
+    (
+        max_diff(&y, &stiff_exact(1.0)),
+        stats.accepted,
+        stats.rejected,
+    )
+}
+
+#[test]
+fn ros2_steps_a_stiff_problem_by_accuracy_the_explicit_scheme_by_stability() {
+    // BS3's real stability interval is about [-2.51, 0]: on `u' = -k u` its steps are
+    // bound by h < 2.51/k, i.e. at least 1/(2.51e-4) ~ 4000 steps over [0, 1].
+    let (e_ex, acc_ex, rej_ex) = stiff_run(Scheme::Explicit, 1e-6, 1);
+    let (e_li, acc_li, rej_li) = stiff_run(Scheme::LinearlyImplicit, 1e-6, 1);
+    eprintln!("k = {STIFF_K:e}, tolerance 1e-6: explicit {acc_ex} + {rej_ex} rejected steps, error {e_ex:.2e}; ROS2 (J every step) {acc_li} + {rej_li}, error {e_li:.2e}");
+    assert!(
+        acc_ex >= 3500,
+        "explicit: {acc_ex} steps, below its stability bound"
+    );
+    assert!(
+        acc_li * 5 < acc_ex,
+        "ROS2: {acc_li} steps, not bound by accuracy"
+    );
+    assert!(
+        rej_li <= 2 + acc_li / 100,
+        "ROS2: {rej_li} rejected of {acc_li}"
+    );
+    for (name, e) in [("explicit", e_ex), ("ROS2", e_li)] {
+        assert!(e < 1e-5, "{name}: error {e:.2e} at tolerance 1e-6");
+    }
+    // Measured, printed, not asserted: a `J` kept over several steps costs a rejection per
+    // refresh here. Its coupling entry `-k sin s` is off by `~k h` after one step and the
+    // W-method's error constant carries `F' - J`, so the step after a refresh is rejected,
+    // and the rejection refreshes `J` (docs/design.md, "Refresh of J").
+    for every in [2, 4, 8] {
+        let (e, a, r) = stiff_run(Scheme::LinearlyImplicit, 1e-6, every);
+        eprintln!("ROS2, J every {every} accepted steps: {a} + {r} rejected, error {e:.2e}");
+    }
+    // With the step set by accuracy, ROS2's error falls with its tolerance and its step
+    // count grows about as tolerance^(-1/2) (the estimate is O(h^2)).
+    let (e_li2, acc_li2, _) = stiff_run(Scheme::LinearlyImplicit, 1e-8, 1);
+    eprintln!("ROS2 at tolerance 1e-8: {acc_li2} steps, error {e_li2:.2e}");
+    assert!(
+        e_li2 < 0.1 * e_li,
+        "ROS2: error {e_li2:.2e} at 1e-8 against {e_li:.2e} at 1e-6"
+    );
+    let growth = acc_li2 as f64 / acc_li as f64;
+    assert!(
+        (5.0..20.0).contains(&growth),
+        "ROS2: steps x{growth:.2} for a tolerance 100 times smaller, expected about 10"
+    );
+}
+
+#[test]
+fn an_interrupted_explicit_run_continues_bit_for_bit() {
+    let ode = riccati_ode();
+    let params = StepParams {
+        tolerance: 1e-8,
+        ..StepParams::default()
+    };
+    let outputs = [0.5, 1.0, 1.5];
+    let (whole, whole_stats) =
+        integrate(&ode, vec![1.0], 0.0, 2.0, &outputs, &params, |_| true).unwrap();
+    let mut at = None;
+    let (half, _) = integrate(&ode, vec![1.0], 0.0, 2.0, &outputs, &params, |c| {
+        if c.time == 1.0 {
+            at = Some((
+                c.time,
+                Resume {
+                    next_step: c.next_step,
+                    stats: *c.stats,
+                    area0: f64::NAN,
+                    volume0: f64::NAN,
+                },
+            ));
+            return false;
+        }
+        true
+    })
+    .unwrap();
+    let (t1, resume) = at.expect("the run passes t = 1");
+    let (rest, rest_stats) =
+        integrate_resumed(&ode, half, t1, 2.0, &outputs, &params, Some(resume), |_| {
+            true
+        })
+        .unwrap();
+    assert_eq!(rest, whole, "continued and uninterrupted runs differ");
+    assert_eq!(rest_stats.accepted, whole_stats.accepted);
+    assert!(max_diff(&whole, &riccati_exact(2.0)) < 1e-7);
+}
