@@ -93,7 +93,7 @@ use std::sync::{Arc, OnceLock};
 use rayon::prelude::*;
 
 use super::mass::weighted_masses;
-use super::{MassMatrix, MembraneError, MembraneQuadrature};
+use super::{local_slots, MassMatrix, MembraneError, MembraneQuadrature};
 use crate::linalg::{gmres_preconditioned, CsrMatrix, DenseLu, DenseMatrix, GmresParams};
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
@@ -353,13 +353,23 @@ impl Sliding {
         let n = self.quad.n_control();
         let pts = self.quad.points(&self.ctrl)?;
         let tab = self.quad.tabulation();
+        // Summed element by element into dense blocks over the element's control points
+        // (`3m x 3m` and `m x 3m`), then one triplet per block entry: a triplet per
+        // quadrature-point contribution was ~20 M triplets (0.5 GB) at level 3.
         let parts: Vec<(Triplets, Triplets)> = tab
             .elements
             .par_iter()
             .enumerate()
             .map(|(e, row)| {
-                let (mut big, mut small) = (Vec::new(), Vec::new());
-                for (k, q) in row.iter().enumerate() {
+                let mut idx: Vec<usize> = Vec::new();
+                let slots: Vec<Vec<usize>> = row
+                    .iter()
+                    .map(|q| local_slots(&mut idx, &q.basis.indices))
+                    .collect();
+                let m = idx.len();
+                let mut big = vec![0.0; 9 * m * m];
+                let mut small = vec![0.0; 3 * m * m];
+                for (k, (q, slots)) in row.iter().zip(&slots).enumerate() {
                     let (sp, wj) = &pts[self.quad.offset(e) + k];
                     let w = wj / sp.jacobian();
                     let nrm = sp.normal();
@@ -369,7 +379,7 @@ impl Sliding {
                     let at = |f: &[Point]| -> Point { shape().map(|(&i, &v)| f[i] * v).sum() };
                     let (lq, pq) = (at(l), at(p));
                     let mq: f64 = shape().map(|(&i, &v)| mu[i] * v).sum();
-                    for (sj, &j) in b.indices.iter().enumerate() {
+                    for (sj, &lj) in slots.iter().enumerate() {
                         let (d1, d2) = (b.d1[0][sj], b.d1[1][sj]);
                         // dA = T_j dX_j, T_j x = d1 (x x a_2) + d2 (a_1 x x); n . dA =
                         // s_j . dX_j with s_j = d1 (a_2 x n) + d2 (n x a_1).
@@ -382,25 +392,29 @@ impl Sliding {
                         });
                         // (p . T_j e_c) for dC p.
                         let pt: [f64; 3] = std::array::from_fn(|c| pq.dot(&t[c]));
-                        for (si, &i) in b.indices.iter().enumerate() {
+                        for (si, &li) in slots.iter().enumerate() {
                             let ni = w * b.value[si];
                             for c in 0..3 {
-                                let col = 3 * j + c;
+                                let col = 3 * lj + c;
                                 for a in 0..3 {
-                                    let v = alpha * ni * lq[a] * sv[c] + beta * ni * mq * t[c][a];
-                                    if v != 0.0 {
-                                        big.push((3 * i + a, col, v));
-                                    }
+                                    big[(3 * li + a) * 3 * m + col] +=
+                                        alpha * ni * lq[a] * sv[c] + beta * ni * mq * t[c][a];
                                 }
-                                let v = ni * pt[c];
-                                if v != 0.0 {
-                                    small.push((i, col, v));
-                                }
+                                small[li * 3 * m + col] += ni * pt[c];
                             }
                         }
                     }
                 }
-                (big, small)
+                let global = |local: usize, per: usize| per * idx[local / per] + local % per;
+                let triplets = |block: &[f64], per: usize| -> Triplets {
+                    block
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, &v)| v != 0.0)
+                        .map(|(k, &v)| (global(k / (3 * m), per), global(k % (3 * m), 3), v))
+                        .collect()
+                };
+                (triplets(&big, 3), triplets(&small, 1))
             })
             .collect();
         let (mut big, mut small): (Triplets, Triplets) = (Vec::new(), Vec::new());
