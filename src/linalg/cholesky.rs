@@ -222,6 +222,88 @@ impl SparseCholesky {
     }
 }
 
+impl SparseCholesky {
+    /// Solves `A X = B` in place for the `k` columns of the row-major `n x k` matrix `b`
+    /// (row `i` holds the `k` right-hand-side values of unknown `i`). The columns are
+    /// solved in parallel blocks of [`ROWS_BLOCK`], each with the operations of
+    /// [`Self::solve_in_place`] in the same order, so that every column is bit for bit its
+    /// own [`Self::solve_in_place`]; the inner loops run along a block's contiguous
+    /// columns instead of one right-hand side at a time.
+    ///
+    /// # Panics
+    /// If `b.len() != dim() * k`.
+    pub fn solve_rows_in_place(&self, b: &mut [f64], k: usize) {
+        use rayon::prelude::*;
+        let n = self.n;
+        assert_eq!(
+            b.len(),
+            n * k,
+            "SparseCholesky::solve_rows_in_place: {} values for {n} rows of {k} columns",
+            b.len()
+        );
+        if k == 0 {
+            return;
+        }
+        let blocks: Vec<(usize, Vec<f64>)> = (0..k)
+            .step_by(ROWS_BLOCK)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|c0| {
+                let m = ROWS_BLOCK.min(k - c0);
+                // y = P b for the columns c0..c0 + m, row-major n x m.
+                let mut y = vec![0.0; n * m];
+                for (new, &old) in self.perm.iter().enumerate() {
+                    y[new * m..(new + 1) * m].copy_from_slice(&b[old * k + c0..old * k + c0 + m]);
+                }
+                let mut s = vec![0.0; m];
+                // L y = Pb.
+                for i in 0..n {
+                    let fi = self.first[i];
+                    let row = &self.values[self.start[i]..self.start[i + 1]];
+                    s.copy_from_slice(&y[i * m..(i + 1) * m]);
+                    for kk in fi..i {
+                        let l = row[kk - fi];
+                        let yk = &y[kk * m..(kk + 1) * m];
+                        s.iter_mut().zip(yk).for_each(|(a, &v)| *a -= v * l);
+                    }
+                    let inv = 1.0 / row[i - fi];
+                    y[i * m..(i + 1) * m]
+                        .iter_mut()
+                        .zip(&s)
+                        .for_each(|(a, &v)| *a = v * inv);
+                }
+                // L^T x = y.
+                for i in (0..n).rev() {
+                    let fi = self.first[i];
+                    let row = &self.values[self.start[i]..self.start[i + 1]];
+                    let inv = 1.0 / row[i - fi];
+                    let (head, tail) = y.split_at_mut(i * m);
+                    let xi = &mut tail[..m];
+                    xi.iter_mut().for_each(|a| *a *= inv);
+                    for kk in fi..i {
+                        let l = row[kk - fi];
+                        head[kk * m..(kk + 1) * m]
+                            .iter_mut()
+                            .zip(xi.iter())
+                            .for_each(|(a, &v)| *a -= v * l);
+                    }
+                }
+                (c0, y)
+            })
+            .collect();
+        for (c0, y) in blocks {
+            let m = y.len() / n;
+            for (new, &old) in self.perm.iter().enumerate() {
+                b[old * k + c0..old * k + c0 + m].copy_from_slice(&y[new * m..(new + 1) * m]);
+            }
+        }
+    }
+}
+
+/// Columns per block of [`SparseCholesky::solve_rows_in_place`] (a block of a level-3
+/// mass matrix, 642 rows, is 0.3 MB: it stays in the L2 cache).
+pub const ROWS_BLOCK: usize = 64;
+
 /// Reverse Cuthill-McKee ordering of the graph of `a` (`perm[new] = old`): breadth-first
 /// from a pseudo-peripheral vertex of each connected component, neighbours in increasing
 /// degree, then reversed. Reduces the envelope of a sparse symmetric matrix.
@@ -313,6 +395,35 @@ mod tests {
             }
         }
         CsrMatrix::from_triplets(m * m, m * m, &t)
+    }
+
+    #[test]
+    fn the_row_solve_is_each_column_solved_alone() {
+        // 150 columns: two full blocks and a partial one.
+        let a = laplacian(9, 0.3);
+        let ch = SparseCholesky::new(&a).unwrap();
+        let (n, k) = (ch.dim(), 150);
+        let b: Vec<f64> = (0..n * k).map(|t| ((t * 37 % 101) as f64).sin()).collect();
+        let mut x = b.clone();
+        ch.solve_rows_in_place(&mut x, k);
+        for c in 0..k {
+            let col: Vec<f64> = (0..n).map(|i| b[i * k + c]).collect();
+            let alone = ch.solve(&col);
+            for i in 0..n {
+                assert_eq!(
+                    x[i * k + c].to_bits(),
+                    alone[i].to_bits(),
+                    "column {c}, row {i}"
+                );
+            }
+        }
+        // And it solves: |A x - b| at rounding for a column.
+        let col: Vec<f64> = (0..n).map(|i| x[i * k + 7]).collect();
+        let r = a.mul_vec(&col);
+        let err = (0..n)
+            .map(|i| (r[i] - b[i * k + 7]).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-12, "residual {err:e}");
     }
 
     #[test]

@@ -161,6 +161,17 @@ impl MassMatrix {
         self.factor.solve::<f64>(rhs)
     }
 
+    /// Solves `M X = B` in place for the `k` scalar fields that are the columns of the
+    /// row-major `n x k` matrix `b` (row `i`: the `k` values at control point `i`), each
+    /// column bit for bit [`Self::solve_scalar`] of it
+    /// ([`crate::linalg::SparseCholesky::solve_rows_in_place`]).
+    ///
+    /// # Panics
+    /// If `b.len() != dim() * k`.
+    pub fn solve_rows_in_place(&self, b: &mut [f64], k: usize) {
+        self.factor.solve_rows_in_place(b, k);
+    }
+
     /// The force density coefficients `q = M^-1 F` of nodal forces `F`
     /// (checked length).
     pub fn force_density(&self, forces: &[Point]) -> Result<Vec<Point>, MembraneError> {

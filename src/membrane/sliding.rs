@@ -438,23 +438,16 @@ impl Sliding {
     pub fn mass_solve_columns(&self, a: &CsrMatrix) -> Vec<f64> {
         let n = self.quad.n_control();
         let w = 3 * n;
-        let at = a.transpose();
-        let cols: Vec<Vec<Point>> = (0..w)
-            .into_par_iter()
-            .map(|j| {
-                let mut c = vec![Point::zeros(); n];
-                for (r, v) in at.row(j) {
-                    c[r / 3][r % 3] = v;
-                }
-                self.mass.solve(&c)
-            })
-            .collect();
+        // Row-major `3n x 3n`, whose rows 3i, 3i + 1, 3i + 2 are contiguous: read as the
+        // `n x 3w` matrix whose row i holds control point i's values of the 3w scalar
+        // fields (component a of column j at a w + j), solved all at once.
         let mut out = vec![0.0; w * w];
-        out.par_chunks_mut(w).enumerate().for_each(|(r, row)| {
-            for (j, o) in row.iter_mut().enumerate() {
-                *o = cols[j][r / 3][r % 3];
+        for r in 0..w {
+            for (c, v) in a.row(r) {
+                out[r * w + c] += v;
             }
-        });
+        }
+        self.mass.solve_rows_in_place(&mut out, 3 * w);
         out
     }
 

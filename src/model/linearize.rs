@@ -159,18 +159,23 @@ impl Model {
         let g = op.mobility_matrix();
         // B = G (M^-1 (x) I_3): row r of B is M^-1 applied to row r of G read as n points
         // (M symmetric).
+        // As one `n x 3w` system: row i holds, for every row r of G and component c, the
+        // value G[r][3i + c] at 3r + c; solved at once (each column bit for bit a single
+        // mass solve), then read back.
+        let mut z = vec![0.0; w * w];
+        z.par_chunks_mut(3 * w).enumerate().for_each(|(i, z_row)| {
+            for (dst, g_row) in z_row.chunks_exact_mut(3).zip(g.chunks_exact(w)) {
+                dst.copy_from_slice(&g_row[3 * i..3 * i + 3]);
+            }
+        });
+        mass.solve_rows_in_place(&mut z, 3 * w);
         let mut b = vec![0.0; w * w];
-        b.par_chunks_mut(w)
-            .zip(g.par_chunks(w))
-            .for_each(|(b_row, g_row)| {
-                let pts: Vec<Point> = g_row
-                    .chunks_exact(3)
-                    .map(|c| Point::new(c[0], c[1], c[2]))
-                    .collect();
-                for (dst, p) in b_row.chunks_exact_mut(3).zip(mass.solve(&pts)) {
-                    dst.copy_from_slice(p.as_slice());
-                }
-            });
+        b.par_chunks_mut(w).enumerate().for_each(|(r, b_row)| {
+            for i in 0..n {
+                b_row[3 * i..3 * i + 3]
+                    .copy_from_slice(&z[i * 3 * w + 3 * r..i * 3 * w + 3 * r + 3]);
+            }
+        });
         // J = B H_local - sum c (B g) g^T.
         let mut jac = h.local.left_mul_dense(&b);
         for (c, gvec) in &h.rank_one {
