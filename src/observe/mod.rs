@@ -27,6 +27,7 @@
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+pub mod concavity;
 pub mod convexity;
 pub mod fit;
 pub mod lobes;

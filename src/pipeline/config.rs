@@ -202,6 +202,10 @@ pub enum PanelKind {
     /// One coloured, labelled cell per case: rows the series, columns the model kinds
     /// (`y` = "outcome" or a quantity; [`super::matrix_figures`]).
     Matrix,
+    /// The lipid bilayer velocity (lab frame) in the concavity at the snapshot of smallest
+    /// D, projected on the plane perpendicular to the concavity, as arrows, with its
+    /// vortices marked (one case per panel; [`super::concavity_figures`]).
+    ConcavityField,
 }
 
 /// `[[studies.NAME.figures.panels]]`.
@@ -249,6 +253,13 @@ pub struct PanelSpec {
     /// (projected normal to the view; default `z`).
     pub view: Option<[f64; 3]>,
     pub view_right: Option<[f64; 3]>,
+    /// Surface panels: `"concavity"` looks along the concavity's axis at the snapshot
+    /// ([`crate::observe::concavity`]), its plane basis `e1` to the right (instead of
+    /// `view` and `view_right`).
+    pub view_axis: Option<String>,
+    /// Surface panels: the colour, `"area-change"` (default) or `"bilayer-speed"`
+    /// (`|v_BL|`, lab frame, R/t*, a sequential scale over `range`).
+    pub field: Option<String>,
     /// Sweep panels: reference lines `y ~ x^s` for these slopes, through the geometric
     /// centre of the panel's points (e.g. `[1.0]` on a log-log panel).
     #[serde(default)]

@@ -175,6 +175,9 @@ fn build_panel(p: &PanelSpec, all_names: &[String], d: &StudyData) -> Result<Pan
         }
         PanelKind::Surface => return super::shape_figures::surface_panel(p, all_names, d, panel),
         PanelKind::Matrix => return super::matrix_figures::matrix_panel(p, all_names, d, panel),
+        PanelKind::ConcavityField => {
+            return super::concavity_figures::concavity_field_panel(p, all_names, d, panel)
+        }
         _ => {}
     }
     let mut sweep_points: Vec<(f64, f64)> = Vec::new();

@@ -272,7 +272,7 @@ impl CaseData {
         q.insert("membrane_frequency", Value::Num(membrane_frequency));
         self.extension_quantities(case, &mut q);
         super::shear_quantities::insert(self, case, &mut q);
-        super::shape_quantities::insert(self, &mut q);
+        super::shape_quantities::insert(self, case, &mut q);
         debug_assert_eq!(q.len(), all_quantities().count());
         q
     }

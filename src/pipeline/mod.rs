@@ -16,6 +16,7 @@
 pub mod cache;
 pub mod case;
 pub mod checks;
+pub mod concavity_figures;
 pub mod config;
 pub mod expr;
 pub mod figures;

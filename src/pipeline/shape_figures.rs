@@ -35,6 +35,12 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
             }
         }
     }
+    if p.kind != PanelKind::Surface && (p.view_axis.is_some() || p.field.is_some()) {
+        return Err("view_axis and field are keys of surface panels only".into());
+    }
+    if p.kind == PanelKind::ConcavityField {
+        return super::concavity_figures::check_panel(p, names);
+    }
     let shape_kind = matches!(
         p.kind,
         PanelKind::Section | PanelKind::SectionField | PanelKind::Surface
@@ -95,6 +101,26 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
         return Err("view and view_right are keys of surface panels only".into());
     }
     if p.kind == PanelKind::Surface {
+        match (
+            p.view_axis.as_deref(),
+            p.view.is_some() || p.view_right.is_some(),
+        ) {
+            (None, _) | (Some("concavity"), false) => {}
+            (other, _) => {
+                return Err(format!(
+                    "view_axis = {other:?}: allowed \"concavity\", without view and view_right"
+                ))
+            }
+        }
+        if !matches!(
+            p.field.as_deref(),
+            None | Some("area-change" | "bilayer-speed")
+        ) {
+            return Err(format!(
+                "field = {:?} (allowed: \"area-change\", \"bilayer-speed\")",
+                p.field
+            ));
+        }
         let w = p.view.map(Point::from).unwrap_or(Point::x());
         let r = p.view_right.map(Point::from).unwrap_or(Point::z());
         let usable = w.norm() > 0.0
@@ -272,18 +298,51 @@ pub fn surface_panel(
     let shape = case.resolved.shape.build().map_err(|e| e.to_string())?;
     let refine = VIEW_LEVEL.saturating_sub(case.resolved.shape.level);
     let geo = sample(&shape.surface, &st.nodal.positions, refine);
-    let field: Vec<Point> = st
-        .nodal
-        .area_change
-        .iter()
-        .map(|&a| Point::new(a, 0.0, 0.0))
-        .collect();
-    let values: Vec<f64> = sample(&shape.surface, &field, refine)
-        .points
-        .iter()
-        .map(|q| q.x)
-        .collect();
-    let (r, up, w) = view_basis(p.view, p.view_right);
+    let speed = p.field.as_deref() == Some("bilayer-speed");
+    let values: Vec<f64> = if speed {
+        sample(&shape.surface, &st.nodal.bilayer_velocity, refine)
+            .points
+            .iter()
+            .map(|v| v.norm())
+            .collect()
+    } else {
+        let field: Vec<Point> = st
+            .nodal
+            .area_change
+            .iter()
+            .map(|&a| Point::new(a, 0.0, 0.0))
+            .collect();
+        sample(&shape.surface, &field, refine)
+            .points
+            .iter()
+            .map(|q| q.x)
+            .collect()
+    };
+    // The colour of a value: diverging about the range's middle, or sequential.
+    let colour = |v: f64| {
+        if speed {
+            colors::sequential((v - lo) / (hi - lo))
+        } else {
+            colors::diverging((v - 0.5 * (lo + hi)) / (0.5 * (hi - lo)))
+        }
+    };
+    let mut outline: Vec<Point> = Vec::new();
+    let (r, up, w) = match p.view_axis.as_deref() {
+        Some(_) => {
+            let data = d.data[&name].as_ref().expect("present");
+            let (_, flow) = super::shape_quantities::concavity_at_dmin(
+                data,
+                case,
+                crate::observe::concavity::DEFAULT_THRESHOLD,
+            )?
+            .ok_or_else(|| format!("case {name} has no snapshot in the second half"))?;
+            let flow = flow.ok_or_else(|| format!("case {name} has no concavity"))?;
+            let [e1, _] = flow.basis;
+            outline = super::concavity_figures::outline_3d(&flow);
+            view_basis(Some(flow.region.axis.into()), Some(e1.into()))
+        }
+        None => view_basis(p.view, p.view_right),
+    };
     let c = geo.points.iter().sum::<Point>() / geo.points.len() as f64;
     let mut facets: Vec<Facet> = geo
         .triangles
@@ -297,9 +356,7 @@ pub fn surface_panel(
             }
             let shade = 0.45 + 0.55 * (n.dot(&w) / nn).abs();
             let mean = tri.iter().map(|&i| values[i]).sum::<f64>() / 3.0;
-            let mid = 0.5 * (lo + hi);
-            let half = 0.5 * (hi - lo);
-            let Rgb(cr, cg, cb) = colors::diverging((mean - mid) / half);
+            let Rgb(cr, cg, cb) = colour(mean);
             let sh = |v: u8| (f64::from(v) * shade).round() as u8;
             let depth = (a + b + cc).dot(&w) / 3.0;
             let pts = [a, b, cc].iter().map(|q| (q.dot(&r), q.dot(&up))).collect();
@@ -314,6 +371,14 @@ pub fn surface_panel(
     for (_, pts, color) in facets {
         panel = panel.fill(Fill { points: pts, color });
     }
+    if !outline.is_empty() {
+        // The concavity's boundary (NaN-separated segments), in the view's coordinates.
+        let pts = outline.iter().map(|q| {
+            let q = q - c;
+            (q.dot(&r), q.dot(&up))
+        });
+        panel = panel.series(Series::line(colors::BLACK, pts).label("concavity"));
+    }
     panel.x = Axis::linear("").range(xmin - pad, xmax + 0.45 * (xmax - xmin));
     panel.y = Axis::linear("").range(ymin - pad, ymax + pad);
     let n = 64;
@@ -322,7 +387,7 @@ pub fn surface_panel(
         max: hi,
         label: p.y_label.clone(),
         colors: (0..n)
-            .map(|k| colors::diverging(-1.0 + 2.0 * (k as f64 + 0.5) / n as f64))
+            .map(|k| colour(lo + (hi - lo) * (k as f64 + 0.5) / n as f64))
             .collect(),
     };
     let mut title = panel.title.clone().unwrap_or_else(|| case.label.clone());
@@ -333,6 +398,6 @@ pub fn surface_panel(
         .title(title)
         .equal_aspect(true)
         .axes(false)
-        .legend(false)
+        .legend(p.legend.unwrap_or(false) && p.view_axis.is_some())
         .colorbar(bar))
 }

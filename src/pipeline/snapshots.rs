@@ -14,7 +14,7 @@ use crate::io::snapshot::{read_json, NodalSnapshot};
 use crate::mesh::Point;
 use crate::observe::convexity::{concavity, Concavity};
 use crate::observe::section::{dimple_depth, plane_section, Plane, SectionLoop};
-use crate::sample::sample;
+use crate::sample::{sample, SampledSurface};
 use crate::scene::Resolved;
 use crate::surface::LoopSurface;
 
@@ -245,6 +245,20 @@ pub fn load(run_dir: &Path, scene: &Resolved) -> Result<Vec<SampledState>, Strin
         out.push(sampled(&shape.surface, &snap, refine));
     }
     Ok(out)
+}
+
+/// The surface of `st` sampled at [`SAMPLE_LEVEL`] (points, triangles, outward normals,
+/// the same points as `st.points`) and the lipid bilayer velocity `v_BL` at its points, in
+/// the lab frame (the snapshot's velocities as stored).
+pub fn bilayer_field(
+    scene: &Resolved,
+    st: &SampledState,
+) -> Result<(SampledSurface, Vec<Point>), String> {
+    let shape = scene.shape.build().map_err(|e| e.to_string())?;
+    let refine = SAMPLE_LEVEL.saturating_sub(scene.shape.level);
+    let geo = sample(&shape.surface, &st.nodal.positions, refine);
+    let v = sample(&shape.surface, &st.nodal.bilayer_velocity, refine).points;
+    Ok((geo, v))
 }
 
 /// The state at time `t` (within `1e-6` relative), if sampled.

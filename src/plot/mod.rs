@@ -95,6 +95,25 @@ pub mod colors {
         let mix = |e: f64| (255.0 + (e - 255.0) * a).round() as u8;
         Rgb(mix(end.0), mix(end.1), mix(end.2))
     }
+
+    /// A sequential map for `t` in `[0, 1]` (clamped): pale yellow `(255, 250, 205)` at 0,
+    /// orange `(245, 140, 50)` at 1/2, dark purple `(90, 20, 110)` at 1, linear in RGB
+    /// between (away from the models' pure blue, red and green).
+    pub fn sequential(t: f64) -> Rgb {
+        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
+        let stops = [
+            (255.0, 250.0, 205.0),
+            (245.0, 140.0, 50.0),
+            (90.0, 20.0, 110.0),
+        ];
+        let (a, b, s) = if t < 0.5 {
+            (stops[0], stops[1], 2.0 * t)
+        } else {
+            (stops[1], stops[2], 2.0 * t - 1.0)
+        };
+        let mix = |x: f64, y: f64| (x + (y - x) * s).round() as u8;
+        Rgb(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+    }
 }
 
 /// How a series is drawn.
