@@ -462,8 +462,8 @@ mod tests {
         }
     }
 
-    /// The Evans-Fung discocyte (axis y) sampled at level 5, as in the pipeline.
-    fn discocyte() -> crate::sample::SampledSurface {
+    /// The Evans-Fung discocyte (axis y) at level 2, sampled `refine` times.
+    fn discocyte_at(refine: usize) -> crate::sample::SampledSurface {
         let shape = ShapeSpec {
             kind: ShapeKind::Biconcave,
             axis: Axis::Y,
@@ -471,21 +471,19 @@ mod tests {
         }
         .build()
         .unwrap();
-        sample(&shape.surface, &shape.control, 3)
+        sample(&shape.surface, &shape.control, refine)
+    }
+
+    /// The discocyte sampled at level 5, as in the pipeline.
+    fn discocyte() -> crate::sample::SampledSurface {
+        discocyte_at(3)
     }
 
     /// The errors of the discrete `H` against the exact limit-surface curvature of the
     /// discocyte (sign flipped: `sample` gives `H < 0` on a sphere) sampled `refine` times
     /// from level 2: (max, median, max over the vertices where the limit `H < 0`).
     fn discocyte_errors(refine: usize) -> (f64, f64, f64) {
-        let shape = ShapeSpec {
-            kind: ShapeKind::Biconcave,
-            axis: Axis::Y,
-            level: 2,
-        }
-        .build()
-        .unwrap();
-        let s = sample(&shape.surface, &shape.control, refine);
+        let s = discocyte_at(refine);
         let h = mean_curvature(&s.points, &s.triangles, &s.normals).unwrap();
         let mut e: Vec<f64> = h
             .iter()

@@ -11,7 +11,6 @@
 //! in proportion (the largest speed is in the title), and the vortices (counter-clockwise
 //! black, clockwise grey) with the saddles and nodes (hollow marks: `points` series).
 
-use super::case::match_cases;
 use super::config::PanelSpec;
 use super::figures::{case_by_name, model_color, StudyData};
 use super::shape_quantities::concavity_at_dmin;
@@ -41,17 +40,7 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
     {
         return Err("a concavity-field panel takes at, series and labels only".into());
     }
-    let n: usize = p
-        .series
-        .iter()
-        .map(|s| match_cases(names, &s.cases).len())
-        .sum();
-    if n != 1 {
-        return Err(format!(
-            "a concavity-field panel draws one case; its series match {n}"
-        ));
-    }
-    Ok(())
+    super::shape_figures::one_case(p, names, "concavity-field")
 }
 
 /// The edges of `flow`'s projected triangulation that belong to one triangle (its
@@ -138,12 +127,7 @@ pub fn concavity_field_panel(
     d: &StudyData,
     panel: Panel,
 ) -> Result<Panel, String> {
-    let name = p
-        .series
-        .iter()
-        .flat_map(|s| match_cases(all_names, &s.cases))
-        .next()
-        .expect("checked: one case");
+    let name = super::shape_figures::the_case(p, all_names);
     let case = case_by_name(d, &name);
     let data = d.data[&name].as_ref().expect("present");
     let (st, flow) = concavity_at_dmin(data, case, DEFAULT_THRESHOLD)?
@@ -198,7 +182,8 @@ pub fn concavity_field_panel(
             .collect::<Vec<_>>()
     };
     let (ccw, cw) = flow.vortex_count();
-    let marks: [(Vec<(f64, f64)>, Rgb, String); 4] = [
+    type Marks = (Vec<(f64, f64)>, Rgb, String);
+    let marks: [Marks; 4] = [
         (
             mark(Kind::Vortex, Some(Sense::CounterClockwise)),
             colors::BLACK,
@@ -232,4 +217,56 @@ pub fn concavity_field_panel(
     panel.x = Axis::linear(p.x_label.clone()).range(x0 - pad, x1 + pad);
     panel.y = Axis::linear(p.y_label.clone()).range(y0 - pad, y1 + 3.0 * pad);
     Ok(panel)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_arrow_ends_at_its_tip_and_has_the_given_width() {
+        let poly = arrow([1.0, 2.0], [3.0, 4.0], 0.1);
+        assert_eq!(poly.len(), 7);
+        // The tip at base + v; the shaft's corners 0.05 either side of the base.
+        assert!((poly[3].0 - 4.0).abs() < 1e-12 && (poly[3].1 - 6.0).abs() < 1e-12);
+        let (a, b) = (poly[0], poly[6]);
+        assert!(((a.0 - b.0).hypot(a.1 - b.1) - 0.1).abs() < 1e-12);
+        assert!(((a.0 + b.0) / 2.0 - 1.0).abs() < 1e-12 && ((a.1 + b.1) / 2.0 - 2.0).abs() < 1e-12);
+    }
+
+    /// Two triangles of the unit square, a field linear in it.
+    fn square() -> ConcavityFlow {
+        let points = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+        let vectors: Vec<[f64; 2]> = points.iter().map(|p| [p[0] + 2.0 * p[1], -p[0]]).collect();
+        ConcavityFlow {
+            region: crate::observe::concavity::Region {
+                vertices: vec![0, 1, 2, 3],
+                triangles: vec![0, 1],
+                area: 1.0,
+                centre: Point::zeros(),
+                axis: Point::z(),
+                min_curvature: -1.0,
+            },
+            basis: [Point::x(), Point::y()],
+            points,
+            vectors,
+            triangles: vec![[0, 1, 2], [0, 2, 3]],
+            folded: 0,
+            critical: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_boundary_is_the_edges_of_one_triangle_and_the_field_is_interpolated() {
+        let f = square();
+        assert_eq!(boundary_edges(&f), vec![[0, 1], [0, 3], [1, 2], [2, 3]]);
+        // A linear field is reproduced inside; nothing outside.
+        let v = interpolate(&f, [0.25, 0.6]).unwrap();
+        assert!((v[0] - (0.25 + 1.2)).abs() < 1e-12 && (v[1] + 0.25).abs() < 1e-12);
+        assert!(interpolate(&f, [1.5, 0.5]).is_none());
+        // The outline lies on the plane through the centre, here z = 0.
+        let o = outline_3d(&f);
+        assert_eq!(o.len(), 12);
+        assert!(o.iter().filter(|p| p.x.is_finite()).all(|p| p.z == 0.0));
+    }
 }

@@ -136,16 +136,31 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
             Some([a, b]) if a.is_finite() && b.is_finite() && a < b => {}
             other => return Err(format!("range = {other:?}: give [min, max] with min < max")),
         }
-        let n: usize = p
-            .series
-            .iter()
-            .map(|s| match_cases(names, &s.cases).len())
-            .sum();
-        if n != 1 {
-            return Err(format!(
-                "a surface panel draws one case; its series match {n}"
-            ));
-        }
+        one_case(p, names, "surface")?;
+    }
+    Ok(())
+}
+
+/// The one case of a panel checked by [`one_case`].
+pub fn the_case(p: &PanelSpec, all_names: &[String]) -> String {
+    p.series
+        .iter()
+        .flat_map(|s| match_cases(all_names, &s.cases))
+        .next()
+        .expect("checked: one case")
+}
+
+/// An error unless the series of a `kind` panel match exactly one case.
+pub fn one_case(p: &PanelSpec, names: &[String], kind: &str) -> Result<(), String> {
+    let n: usize = p
+        .series
+        .iter()
+        .map(|s| match_cases(names, &s.cases).len())
+        .sum();
+    if n != 1 {
+        return Err(format!(
+            "a {kind} panel draws one case; its series match {n}"
+        ));
     }
     Ok(())
 }
@@ -287,12 +302,7 @@ pub fn surface_panel(
     mut panel: Panel,
 ) -> Result<Panel, String> {
     let [lo, hi] = p.range.expect("checked");
-    let name = p
-        .series
-        .iter()
-        .flat_map(|s| match_cases(all_names, &s.cases))
-        .next()
-        .expect("checked: one case");
+    let name = the_case(p, all_names);
     let case = case_by_name(d, &name);
     let st = panel_state(p, d, &name)?;
     let shape = case.resolved.shape.build().map_err(|e| e.to_string())?;
