@@ -31,7 +31,9 @@
 //! The concave regions are the connected components (through the triangulation's edges)
 //! of the vertices with `H_i < -h0`, `h0 >= 0` the threshold (in 1/length; with lengths in
 //! `R`, [`DEFAULT_THRESHOLD`] = 0.1: concave with a mean radius of curvature below 10 R,
-//! well above the discretisation error of `H` on the sampled surfaces, below 1e-2, tests).
+//! above the discretisation error of `H` where a level-5 sampled surface is concave: at
+//! most 4.5e-2 on the discocyte, median 1.4e-3, tests; the pipeline also reports the
+//! counts at `h0 = 0` and `0.2`).
 //! A region has the area `sum A_i`, the centre `sum A_i x_i / sum A_i` and the **axis**
 //! `a = sum A_i n_i / |sum A_i n_i|` (area-weighted mean outward normal: it points out of
 //! the concavity, towards an observer looking into it). The **concavity** is the region of
