@@ -19,7 +19,7 @@ use super::config::{CheckSpec, Expectation};
 use super::expr::{Expr, Value};
 
 /// One row of `checks.json` and of the report's table.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct CheckRow {
     pub study: String,
     pub id: String,

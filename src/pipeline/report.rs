@@ -51,8 +51,20 @@ pub fn write(
     figs: &[FigureOutcome],
     tradeoff: Option<&str>,
 ) -> Result<(), PipelineError> {
-    let mut s = String::new();
     let prof = p.profile(&o.profile)?;
+    // A selective run (`--study`) keeps what the folder's report says of the others.
+    let previous = if o.studies.is_empty() {
+        Previous::default()
+    } else {
+        Previous::read(&o.figures, &o.profile)
+    };
+    let rerun: Vec<&str> = states
+        .iter()
+        .map(|st| st.name.as_str())
+        .chain(tradeoff.map(|_| "tradeoff"))
+        .collect();
+    let rows = &previous.merged_rows(&p.file.pipeline.studies, &rerun, rows);
+    let mut s = String::new();
     let count = |f: &dyn Fn(&CheckRow) -> bool| rows.iter().filter(|r| f(r)).count();
     let _ = writeln!(
         s,
@@ -78,8 +90,12 @@ pub fn write(
         count(&|r| r.verdict == "skipped"),
     );
     let _ = writeln!(s, "Verdicts: **holds**: the paper's statement comes out of our solver; *differs, as recorded*: it does not, and the reason is stated; **FAILS**: expected to hold and does not. A check is never loosened to pass.\n");
+    // Each section's text, by its key (the study's name, "tradeoff", or the heading).
+    let header_end = s.len();
+    let mut sections: Vec<(String, String)> = Vec::new();
     for st in states {
         let study = &p.file.studies[&st.name];
+        let start = s.len();
         let _ = writeln!(
             s,
             "## {}: {} (paper section {})\n",
@@ -210,9 +226,11 @@ pub fn write(
             );
         }
         let _ = writeln!(s);
+        sections.push((st.name.clone(), s[start..].to_string()));
+        s.truncate(start);
     }
     if let Some(section) = tradeoff {
-        s += section;
+        sections.push(("tradeoff".into(), section.to_string()));
     }
     let others: Vec<&FigureOutcome> = figs
         .iter()
@@ -226,6 +244,7 @@ pub fn write(
             })
         })
         .collect();
+    let start = s.len();
     if !others.is_empty() {
         let _ = writeln!(s, "## Schematics and the cost of a step\n");
         for f in others {
@@ -244,8 +263,82 @@ pub fn write(
             }
         }
     }
+    if s.len() > start {
+        sections.push((SCHEMATICS.into(), s[start..].to_string()));
+        s.truncate(start);
+    }
+    debug_assert_eq!(s.len(), header_end);
+    let order = p
+        .file
+        .pipeline
+        .studies
+        .iter()
+        .map(String::as_str)
+        .chain(["tradeoff", SCHEMATICS]);
+    for key in order {
+        let new = sections.iter().find(|(k, _)| k == key).map(|(_, t)| t);
+        if let Some(text) = new.or_else(|| previous.sections.get(key)) {
+            s += text;
+        }
+    }
     std::fs::create_dir_all(&o.figures).map_err(|e| io(&o.figures, e))?;
     let path = o.figures.join("REPORT.md");
     write_atomic(&path, s.as_bytes())?;
     write_checks_json(&o.figures, rows)
+}
+
+/// The key of the report's last section.
+const SCHEMATICS: &str = "Schematics and the cost of a step";
+
+/// What a folder's `REPORT.md` and `checks.json` already say (for a selective run): the
+/// check rows and the `## ` sections by key (a study's name before the colon, or the
+/// whole heading), of the same profile only; empty when absent, unreadable or of another
+/// profile.
+#[derive(Default)]
+struct Previous {
+    rows: Vec<CheckRow>,
+    sections: std::collections::BTreeMap<String, String>,
+}
+
+impl Previous {
+    fn read(dir: &Path, profile: &str) -> Self {
+        let rows: Vec<CheckRow> = std::fs::read(dir.join("checks.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok())
+            .unwrap_or_default();
+        let report = std::fs::read_to_string(dir.join("REPORT.md")).unwrap_or_default();
+        let title = format!("# rbcflow reproduction report: profile `{profile}`\n");
+        if !report.starts_with(&title) || rows.iter().any(|r| r.profile != profile) {
+            return Self::default();
+        }
+        let mut sections = std::collections::BTreeMap::new();
+        let mut rest = report.as_str();
+        // Sections start at a line beginning with "## ".
+        while let Some(at) = rest.find("\n## ") {
+            rest = &rest[at + 1..];
+            let end = rest.find("\n## ").map_or(rest.len(), |e| e + 1);
+            let text = &rest[..end];
+            let heading = text.lines().next().unwrap_or_default();
+            let key = heading[3..].split(':').next().unwrap_or_default().trim();
+            sections.insert(key.to_string(), text.to_string());
+            rest = &rest[end - 1..];
+        }
+        Self { rows, sections }
+    }
+
+    /// The rows of `order`'s studies: the new ones of the studies in `rerun`, the
+    /// previous ones of the others.
+    fn merged_rows(&self, order: &[String], rerun: &[&str], new: &[CheckRow]) -> Vec<CheckRow> {
+        order
+            .iter()
+            .flat_map(|study| {
+                let from = if rerun.contains(&study.as_str()) {
+                    new
+                } else {
+                    &self.rows
+                };
+                from.iter().filter(move |r| &r.study == study).cloned()
+            })
+            .collect()
+    }
 }

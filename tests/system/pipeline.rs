@@ -696,3 +696,37 @@ fn the_cost_figure_is_drawn_from_the_benchmark_records() {
         "{report}"
     );
 }
+
+#[test]
+fn a_selective_rerun_keeps_the_report_of_the_other_studies() {
+    // Two studies of the same scenes (so the same two cached cases).
+    let base = tiny(false);
+    let study = &base[base.find("[studies.tiny]").unwrap()..];
+    let twin = study
+        .replace("studies.tiny", "studies.twin")
+        .replace("fig99", "fig98");
+    let pipeline = base.replace("studies = [\"tiny\"]", "studies = [\"tiny\", \"twin\"]") + &twin;
+    let env = Env::with_text("selective", &pipeline);
+    let r = env.run(&["run"]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r));
+    let figs = env.dir.join("figures/ci");
+    let read = |f: &str| std::fs::read_to_string(figs.join(f)).unwrap();
+    let (report, checks) = (read("REPORT.md"), read("checks.json"));
+    assert!(report.contains("\n## tiny: ") && report.contains("\n## twin: "));
+    // `figures` and `run` of one study rewrite its section and rows only: with nothing
+    // changed, both files come out byte for byte the same.
+    for args in [
+        &["figures", "--study", "twin"][..],
+        &["run", "--study", "tiny"],
+    ] {
+        let o = env.run(args);
+        assert!(o.status.success(), "{args:?}: {}", text(&o));
+        assert_eq!(read("REPORT.md"), report, "{args:?}: REPORT.md changed");
+        assert_eq!(read("checks.json"), checks, "{args:?}: checks.json changed");
+    }
+    // A folder without a report gets the selected study's alone.
+    let o = env.run(&["figures", "--study", "twin", "--figures", "alone"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let alone = std::fs::read_to_string(env.dir.join("alone/REPORT.md")).unwrap();
+    assert!(alone.contains("\n## twin: ") && !alone.contains("\n## tiny: "));
+}
