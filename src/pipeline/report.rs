@@ -268,13 +268,13 @@ pub fn write(
         s.truncate(start);
     }
     debug_assert_eq!(s.len(), header_end);
-    let order = p
-        .file
-        .pipeline
-        .studies
-        .iter()
-        .map(String::as_str)
-        .chain(["tradeoff", SCHEMATICS]);
+    // The pipeline's order (the trade-off study among them, else after them), then the
+    // schematics.
+    let mut order: Vec<&str> = p.file.pipeline.studies.iter().map(String::as_str).collect();
+    if !order.contains(&"tradeoff") {
+        order.push("tradeoff");
+    }
+    order.push(SCHEMATICS);
     for key in order {
         let new = sections.iter().find(|(k, _)| k == key).map(|(_, t)| t);
         if let Some(text) = new.or_else(|| previous.sections.get(key)) {

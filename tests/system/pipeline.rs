@@ -519,9 +519,12 @@ observables = [
     // A looser tolerance is further from the reference than the study's 1e-4 default.
     assert!(err(0, "D") >= err(1, "D") && err(0, "D") > 0.0, "{st}");
     let report = std::fs::read_to_string(env.dir.join("figures/ci/REPORT.md")).unwrap();
-    assert!(
-        report.contains("## tradeoff: speed against accuracy"),
-        "{report}"
+    assert_eq!(
+        report
+            .matches("## tradeoff: speed against accuracy")
+            .count(),
+        1,
+        "one trade-off section: {report}"
     );
     assert!(
         report.contains("Reference (error 0): setting `fine`"),
