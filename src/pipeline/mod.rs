@@ -323,6 +323,9 @@ pub fn load_study(
 struct Board {
     total: usize,
     done: usize,
+    /// Cases that ended with an error (interrupted, or a failure that is not a result):
+    /// not done, and shown apart.
+    stopped: usize,
     running: BTreeMap<String, (f64, f64, String)>,
     estimates: BTreeMap<String, f64>,
     started: Instant,
@@ -343,15 +346,25 @@ impl Board {
         (queued + running) / self.jobs as f64
     }
 
-    fn show(&self, id: &str, line: &str) {
-        let head = format!(
-            "[{}/{} done, {} running, {} elapsed, ETA ~{}]",
+    /// `[done/total done, (stopped,) running, elapsed, ETA]`.
+    fn head(&self) -> String {
+        let stopped = if self.stopped > 0 {
+            format!("{} stopped, ", self.stopped)
+        } else {
+            String::new()
+        };
+        format!(
+            "[{}/{} done, {stopped}{} running, {} elapsed, ETA ~{}]",
             self.done,
             self.total,
             self.running.len(),
             fmt_duration(self.started.elapsed().as_secs_f64()),
             fmt_duration(self.eta())
-        );
+        )
+    }
+
+    fn show(&self, id: &str, line: &str) {
+        let head = self.head();
         let mut err = std::io::stderr().lock();
         if self.terminal {
             let width = 160;
@@ -392,6 +405,7 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
     let board = Mutex::new(Board {
         total: todo.len(),
         done: 0,
+        stopped: 0,
         running: BTreeMap::new(),
         estimates: todo
             .iter()
@@ -459,7 +473,11 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
                         continue;
                     }
                     b.estimates.remove(&id);
-                    b.done += 1;
+                    if result.is_ok() {
+                        b.done += 1;
+                    } else {
+                        b.stopped += 1;
+                    }
                     match result {
                         Ok(None) => {}
                         Ok(Some(m)) => {
@@ -798,5 +816,35 @@ pub fn run_case(p: &Pipeline, o: &Options, id: &str) -> Result<cache::Manifest, 
             path: o.cache.entry(c).display().to_string(),
             message: format!("not complete after computing: {}", status_word(&other)),
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_progress_line_does_not_count_a_stopped_case_as_done() {
+        let mut b = Board {
+            total: 3,
+            done: 1,
+            stopped: 0,
+            running: BTreeMap::new(),
+            estimates: BTreeMap::new(),
+            started: Instant::now(),
+            terminal: false,
+            jobs: 1,
+        };
+        assert!(
+            b.head().starts_with("[1/3 done, 0 running, "),
+            "{}",
+            b.head()
+        );
+        b.stopped = 1;
+        assert!(
+            b.head().starts_with("[1/3 done, 1 stopped, 0 running, "),
+            "{}",
+            b.head()
+        );
     }
 }
