@@ -76,7 +76,9 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{check_positive, local_slots, MassMatrix, MembraneError, MembraneQuadrature, Mobility};
+use super::{
+    check_positive, element_slots, MassMatrix, MembraneError, MembraneQuadrature, Mobility,
+};
 use crate::linalg::{gmres, gmres_preconditioned, CsrMatrix, DenseLu, GmresParams};
 use crate::mesh::Point;
 
@@ -121,11 +123,7 @@ impl Divergence {
             .par_iter()
             .enumerate()
             .map(|(e, row)| {
-                let mut idx: Vec<usize> = Vec::new();
-                let slots: Vec<Vec<usize>> = row
-                    .iter()
-                    .map(|q| local_slots(&mut idx, &q.basis.indices))
-                    .collect();
+                let (idx, slots) = element_slots(row);
                 let m = idx.len();
                 let mut dense = vec![[0.0f64; 3]; m * m];
                 let mut areas = vec![0.0f64; m];

@@ -36,8 +36,8 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::{
-    local_slots, DensityError, GlobalConstraint, LocalGradient, MembraneError, MembraneQuadrature,
-    PointDensity,
+    element_slots, DensityError, GlobalConstraint, LocalGradient, MembraneError,
+    MembraneQuadrature, PointDensity,
 };
 use crate::linalg::CsrMatrix;
 use crate::mesh::Point;
@@ -158,9 +158,10 @@ pub fn force_jacobian(
         .par_iter()
         .enumerate()
         .map(|(e, row)| {
-            let mut idx: Vec<usize> = Vec::new();
-            let mut block: Vec<f64> = Vec::new();
-            for (k, q) in row.iter().enumerate() {
+            let (idx, all_slots) = element_slots(row);
+            let m = idx.len();
+            let mut block = vec![0.0; 9 * m * m];
+            for (k, (q, slots)) in row.iter().zip(&all_slots).enumerate() {
                 let b = &q.basis;
                 let p = b.point(ctrl);
                 let h = point_hessian(&weighted, quad.offset(e) + k, &p).map_err(|d| {
@@ -174,19 +175,6 @@ pub fn force_jacobian(
                         jacobian,
                     }
                 })?;
-                let slots = local_slots(&mut idx, &b.indices);
-                let m = idx.len();
-                if block.len() < 9 * m * m {
-                    // Grow the (3m x 3m) row-major block, keeping the old entries.
-                    let old_m = ((block.len() / 9) as f64).sqrt().round() as usize;
-                    let mut grown = vec![0.0; 9 * m * m];
-                    for r in 0..3 * old_m {
-                        for c in 0..3 * old_m {
-                            grown[r * 3 * m + c] = block[r * 3 * old_m + c];
-                        }
-                    }
-                    block = grown;
-                }
                 let coeff = |s: usize| {
                     [
                         b.value[s], b.d1[0][s], b.d1[1][s], b.d2[0][s], b.d2[1][s], b.d2[2][s],
@@ -228,7 +216,6 @@ pub fn force_jacobian(
                     }
                 }
             }
-            let m = idx.len();
             let mut out = Vec::with_capacity(9 * m * m);
             for (li, &i) in idx.iter().enumerate() {
                 for (lj, &j) in idx.iter().enumerate() {

@@ -12,7 +12,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::{local_slots, MembraneError, MembraneQuadrature};
+use super::{element_slots, MembraneError, MembraneQuadrature};
 use crate::linalg::{CsrMatrix, SparseCholesky};
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
@@ -39,11 +39,7 @@ fn element_blocks<const K: usize>(
         .par_iter()
         .enumerate()
         .map(|(e, row)| {
-            let mut idx: Vec<usize> = Vec::new();
-            let slots: Vec<Vec<usize>> = row
-                .iter()
-                .map(|q| local_slots(&mut idx, &q.basis.indices))
-                .collect();
+            let (idx, slots) = element_slots(row);
             let m = idx.len();
             let mut dense = vec![[0.0; K]; m * m];
             for (k, (q, slots)) in row.iter().zip(&slots).enumerate() {

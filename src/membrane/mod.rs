@@ -300,6 +300,18 @@ impl MembraneQuadrature {
     }
 }
 
+/// The control points of an element's quadrature points, in order of first appearance,
+/// and each point's basis indices as positions in that list ([`local_slots`]): the layout
+/// of an element's dense block.
+pub(crate) fn element_slots(row: &[crate::tabulate::QuadPoint]) -> (Vec<usize>, Vec<Vec<usize>>) {
+    let mut idx: Vec<usize> = Vec::new();
+    let slots = row
+        .iter()
+        .map(|q| local_slots(&mut idx, &q.basis.indices))
+        .collect();
+    (idx, slots)
+}
+
 /// Positions of `indices` in the element's local index list `idx`, appending the new ones.
 pub(crate) fn local_slots(idx: &mut Vec<usize>, indices: &[usize]) -> Vec<usize> {
     if idx.as_slice() == indices {

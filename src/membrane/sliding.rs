@@ -93,7 +93,7 @@ use std::sync::{Arc, OnceLock};
 use rayon::prelude::*;
 
 use super::mass::weighted_masses;
-use super::{local_slots, MassMatrix, MembraneError, MembraneQuadrature};
+use super::{element_slots, MassMatrix, MembraneError, MembraneQuadrature};
 use crate::linalg::{gmres_preconditioned, CsrMatrix, DenseLu, DenseMatrix, GmresParams};
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
@@ -361,11 +361,7 @@ impl Sliding {
             .par_iter()
             .enumerate()
             .map(|(e, row)| {
-                let mut idx: Vec<usize> = Vec::new();
-                let slots: Vec<Vec<usize>> = row
-                    .iter()
-                    .map(|q| local_slots(&mut idx, &q.basis.indices))
-                    .collect();
+                let (idx, slots) = element_slots(row);
                 let m = idx.len();
                 let mut big = vec![0.0; 9 * m * m];
                 let mut small = vec![0.0; 3 * m * m];

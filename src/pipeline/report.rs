@@ -311,18 +311,19 @@ impl Previous {
         if !report.starts_with(&title) || rows.iter().any(|r| r.profile != profile) {
             return Self::default();
         }
-        let mut sections = std::collections::BTreeMap::new();
-        let mut rest = report.as_str();
-        // Sections start at a line beginning with "## ".
-        while let Some(at) = rest.find("\n## ") {
-            rest = &rest[at + 1..];
-            let end = rest.find("\n## ").map_or(rest.len(), |e| e + 1);
-            let text = &rest[..end];
-            let heading = text.lines().next().unwrap_or_default();
-            let key = heading[3..].split(':').next().unwrap_or_default().trim();
-            sections.insert(key.to_string(), text.to_string());
-            rest = &rest[end - 1..];
-        }
+        // Sections start at a line beginning with "## " and run to the next one.
+        let starts: Vec<usize> = report.match_indices("\n## ").map(|(i, _)| i + 1).collect();
+        let ends = starts.iter().skip(1).copied().chain([report.len()]);
+        let sections = starts
+            .iter()
+            .zip(ends)
+            .map(|(&a, b)| {
+                let text = &report[a..b];
+                let heading = text.lines().next().unwrap_or_default();
+                let key = heading[3..].split(':').next().unwrap_or_default().trim();
+                (key.to_string(), text.to_string())
+            })
+            .collect();
         Self { rows, sections }
     }
 
