@@ -149,29 +149,32 @@ impl CsrMatrix {
             bucket[next[row]] = (col, value);
             next[row] += 1;
         }
+        // Each row summed in a dense accumulator over the columns, in input order (the
+        // first entry of a column sets it, the later ones are added: the same sums, bit for
+        // bit, as a stable sort by column followed by a running sum); only the distinct
+        // columns of the row are sorted. Measured at level 3 (`Sliding::variations`, 1.7 M
+        // triplets): docs/design.md, "Triplets to CSR".
         let mut row_ptr = Vec::with_capacity(nrows + 1);
         let mut col_idx = Vec::with_capacity(triplets.len());
         let mut values = Vec::with_capacity(triplets.len());
+        let mut acc = vec![0.0f64; ncols];
+        let mut seen = vec![usize::MAX; ncols];
+        let mut cols: Vec<usize> = Vec::new();
         row_ptr.push(0);
         for i in 0..nrows {
-            let entries = &mut bucket[start[i]..start[i + 1]];
-            // Stable sort: duplicates stay in input order and are summed so.
-            entries.sort_by_key(|&(col, _)| col);
-            let mut iter = entries.iter();
-            if let Some(&(mut cur_col, mut cur_val)) = iter.next() {
-                for &(col, value) in iter {
-                    if col == cur_col {
-                        cur_val += value;
-                    } else {
-                        col_idx.push(cur_col);
-                        values.push(cur_val);
-                        cur_col = col;
-                        cur_val = value;
-                    }
+            cols.clear();
+            for &(col, value) in &bucket[start[i]..start[i + 1]] {
+                if seen[col] == i {
+                    acc[col] += value;
+                } else {
+                    seen[col] = i;
+                    acc[col] = value;
+                    cols.push(col);
                 }
-                col_idx.push(cur_col);
-                values.push(cur_val);
             }
+            cols.sort_unstable();
+            col_idx.extend_from_slice(&cols);
+            values.extend(cols.iter().map(|&c| acc[c]));
             row_ptr.push(col_idx.len());
         }
         Ok(CsrMatrix {
@@ -745,6 +748,55 @@ mod tests {
                 for j in 0..n {
                     assert!((ad[i][j] - d[i][j]).abs() < 1e-15, "({i}, {j})");
                     assert_eq!(a.get(i, j), ad[i][j]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn from_triplets_sums_duplicates_in_input_order_bit_for_bit() {
+        // 1e16 + 1 rounds to 1e16: in input order (1e16, 1, -1e16) the entry is 0, in any
+        // order that adds 1 last it is 1.
+        let t = [
+            (0, 1, 1e16),
+            (0, 1, 1.0),
+            (1, 0, 5.0),
+            (0, 1, -1e16),
+            (0, 0, 2.0),
+        ];
+        let a = CsrMatrix::try_from_triplets(2, 2, &t).unwrap();
+        assert_eq!(a.get(0, 1), 0.0);
+        let t = [(0, 1, 1e16), (0, 1, -1e16), (0, 1, 1.0)];
+        assert_eq!(
+            CsrMatrix::try_from_triplets(1, 2, &t).unwrap().get(0, 1),
+            1.0
+        );
+        // Many duplicates of mixed magnitude against the definition: a stable sort of each
+        // row by column and a running sum from the first entry.
+        let mut rng = Rng(11);
+        for &(m, n, count) in &[(9, 7, 2000), (50, 80, 20000), (3, 300, 5000)] {
+            let t: Vec<_> = random_triplets(&mut rng, m, n, count)
+                .into_iter()
+                .map(|(r, c, v)| (r, c, (v - 0.5) * 10f64.powi((rng.below(33) as i32) - 16)))
+                .collect();
+            let a = CsrMatrix::try_from_triplets(m, n, &t).unwrap();
+            assert_invariants(&a);
+            for i in 0..m {
+                let mut row: Vec<(usize, f64)> =
+                    t.iter().filter(|e| e.0 == i).map(|e| (e.1, e.2)).collect();
+                row.sort_by_key(|e| e.0);
+                let mut want: Vec<(usize, f64)> = Vec::new();
+                for (c, v) in row {
+                    match want.last_mut() {
+                        Some(last) if last.0 == c => last.1 += v,
+                        _ => want.push((c, v)),
+                    }
+                }
+                let got: Vec<(usize, f64)> = a.row(i).collect();
+                assert_eq!(got.len(), want.len(), "row {i}");
+                for (g, w) in got.iter().zip(&want) {
+                    assert_eq!(g.0, w.0, "row {i}");
+                    assert_eq!(g.1.to_bits(), w.1.to_bits(), "row {i}, column {}", g.0);
                 }
             }
         }
