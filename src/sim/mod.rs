@@ -224,6 +224,11 @@ pub struct StepStats {
     pub evaluations: usize,
     /// Jacobian evaluations (linearly implicit scheme).
     pub jacobians: usize,
+    /// Factorisations of `W = I - gamma h J` (linearly implicit scheme; one per attempted
+    /// step unless `h` and `J` are those of the last). Absent from checkpoints written
+    /// before it was counted: read as 0.
+    #[serde(default)]
+    pub factorizations: usize,
     /// Last accepted step size.
     pub last_step: f64,
     /// Smallest and largest accepted step sizes.

@@ -34,12 +34,12 @@ pub(super) enum Attempt<E> {
 }
 
 /// The scheme with its state between steps (`J`: the system's linearisation).
-pub(super) enum Stepper<J> {
+pub(super) enum Stepper<J: Jacobian> {
     Explicit,
     Implicit(Ros2<J>),
 }
 
-impl<J> Stepper<J> {
+impl<J: Jacobian> Stepper<J> {
     /// The power `q` in `err ~ h^q` of the local error estimate (`p + 1` for an estimate of
     /// order `p`): the controller exponent is `1/q`.
     pub(super) fn error_power(&self) -> f64 {
@@ -179,17 +179,20 @@ const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
 /// the `J` terms cancel in `y_{n+1} = y_n + h F + h^2/2 F'F + O(h^3)`). With the exact
 /// Jacobian the stability function is L-stable, so a step is bound by accuracy only.
 /// `J` is [`System::linearize`], refreshed every `every` accepted steps and after a rejected
-/// step taken with an older `J`; `W` is factorised for every attempted step size. The
+/// step taken with an older `J`; `W` is factorised for every attempted step size and kept
+/// while neither `h` nor `J` changes (a run at its step cap factorises once per `J`). The
 /// evaluation at an accepted `y_{n+1}` keeps what the linearisation can reuse when `J` is
 /// due at the next step (for the membrane model its Stokes operator,
 /// [`crate::model::Model::linearize_with`]); every evaluation of the step is given `J` as a
 /// preconditioner (for the membrane model, of the tension solve,
 /// [`crate::model::EvaluationHints`]).
-pub(super) struct Ros2<J> {
+pub(super) struct Ros2<J: Jacobian> {
     every: usize,
     lin: Option<J>,
     /// Accepted steps since `lin` was computed.
     age: usize,
+    /// `W = I - gamma h J` of `lin`, factorised for the step size `h` it holds.
+    factor: Option<(f64, J::Factor)>,
 }
 
 impl<J: Jacobian> Ros2<J> {
@@ -198,6 +201,7 @@ impl<J: Jacobian> Ros2<J> {
             every,
             lin: None,
             age: 0,
+            factor: None,
         }
     }
 
@@ -208,6 +212,7 @@ impl<J: Jacobian> Ros2<J> {
     pub(super) fn rejected(&mut self) {
         if self.age > 0 {
             self.lin = None;
+            self.factor = None;
         }
     }
 
@@ -234,12 +239,17 @@ impl<J: Jacobian> Ros2<J> {
                 })?;
             stats.jacobians += 1;
             self.lin = Some(lin);
+            self.factor = None;
             self.age = 0;
         } else {
             ev.release();
         }
         let lin = self.lin.as_ref().expect("set above");
-        let w = lin.factor(GAMMA * h);
+        if !matches!(&self.factor, Some((h0, _)) if *h0 == h) {
+            self.factor = Some((h, lin.factor(GAMMA * h)));
+            stats.factorizations += 1;
+        }
+        let w = &self.factor.as_ref().expect("set above").1;
         let k1 = w.solve(ev.rate());
         let y2 = axpy(y, &[(h, &k1)]);
         if let Some(index) = non_finite(&y2) {

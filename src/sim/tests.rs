@@ -192,6 +192,12 @@ fn orders(ode: &Ode, scheme: Scheme, jacobian_every: usize) -> (Vec<f64>, Vec<f6
             .expect("the run ends");
             assert_eq!(stats.accepted, 1 << k, "h = {h}: fixed steps");
             assert_eq!(stats.rejected, 0);
+            // At a fixed step `W` is factorised once per `J` and reused until the next.
+            let factorizations = match scheme {
+                Scheme::LinearlyImplicit => stats.jacobians,
+                Scheme::Explicit => 0,
+            };
+            assert_eq!(stats.factorizations, factorizations, "h = {h}: {stats:?}");
             max_diff(&y, &(ode.exact)(1.0))
         })
         .collect();
