@@ -152,8 +152,8 @@ impl CsrMatrix {
         // Each row summed in a dense accumulator over the columns, in input order (the
         // first entry of a column sets it, the later ones are added: the same sums, bit for
         // bit, as a stable sort by column followed by a running sum); only the distinct
-        // columns of the row are sorted. Measured at level 3 (`Sliding::variations`, 1.7 M
-        // triplets): docs/design.md, "Triplets to CSR".
+        // columns of the row are sorted (the element blocks give tens of duplicates per
+        // stored entry; measured on a level-2 run: docs/design.md, "Triplets to CSR").
         let mut row_ptr = Vec::with_capacity(nrows + 1);
         let mut col_idx = Vec::with_capacity(triplets.len());
         let mut values = Vec::with_capacity(triplets.len());
