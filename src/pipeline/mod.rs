@@ -328,14 +328,66 @@ struct Board {
     stopped: usize,
     running: BTreeMap<String, (f64, f64, String)>,
     estimates: BTreeMap<String, f64>,
+    /// For each case that has reported progress in this run: when, and at which time of
+    /// its span, it first did (a resumed case starts late in its span).
+    first_progress: BTreeMap<String, (Instant, f64)>,
+    /// Over the cases that ended in this run: the cost model's seconds for the part of
+    /// their span they covered, and the wall seconds they took.
+    measured: (f64, f64),
     started: Instant,
     terminal: bool,
     jobs: usize,
 }
 
 impl Board {
+    /// The cost model's seconds and the wall seconds of the work done in this run (ended
+    /// cases and the covered part of the running ones).
+    fn progress_measured(&self) -> (f64, f64) {
+        let mut m = self.measured;
+        for (id, (t, end, _)) in &self.running {
+            if let (Some((since, t0)), Some(est)) =
+                (self.first_progress.get(id), self.estimates.get(id))
+            {
+                m.0 += est * ((t - t0) / end).max(0.0);
+                m.1 += since.elapsed().as_secs_f64();
+            }
+        }
+        m
+    }
+
+    /// Wall seconds per second of the cost model, as measured in this run once a minute
+    /// of modelled work is covered (the model is for one job on a quiet machine).
+    fn measured_ratio(&self) -> Option<f64> {
+        let (model, wall) = self.progress_measured();
+        (model >= 60.0 && wall > 0.0).then(|| wall / model)
+    }
+
+    /// Records the end of case `id` (its last progress at time `t` of `end`).
+    fn ended(&mut self, id: &str) {
+        if let (Some((since, t0)), Some((t, end, _)), Some(est)) = (
+            self.first_progress.remove(id),
+            self.running.get(id),
+            self.estimates.get(id),
+        ) {
+            self.measured.0 += est * ((t - t0) / end).max(0.0);
+            self.measured.1 += since.elapsed().as_secs_f64();
+        }
+    }
+
+    /// The cost model's estimate of what is left, scaled by [`Self::measured_ratio`].
     fn eta(&self) -> f64 {
-        let queued: f64 = self.estimates.values().sum();
+        self.eta_model() * self.measured_ratio().unwrap_or(1.0)
+    }
+
+    /// The cost model's seconds left: the queued cases whole, the running ones for the
+    /// rest of their span (`estimates` holds both), over the jobs.
+    fn eta_model(&self) -> f64 {
+        let queued: f64 = self
+            .estimates
+            .iter()
+            .filter(|(id, _)| !self.running.contains_key(*id))
+            .map(|(_, e)| e)
+            .sum();
         let running: f64 = self
             .running
             .iter()
@@ -353,8 +405,12 @@ impl Board {
         } else {
             String::new()
         };
+        let scale = match self.measured_ratio() {
+            Some(r) => format!(" (cost model x {r:.1}, measured)"),
+            None => String::new(),
+        };
         format!(
-            "[{}/{} done, {stopped}{} running, {} elapsed, ETA ~{}]",
+            "[{}/{} done, {stopped}{} running, {} elapsed, ETA ~{}{scale}]",
             self.done,
             self.total,
             self.running.len(),
@@ -411,6 +467,8 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
             .iter()
             .map(|c| (c.id(), estimate_seconds(p, c).unwrap_or(0.0)))
             .collect(),
+        first_progress: BTreeMap::new(),
+        measured: (0.0, 0.0),
         started: Instant::now(),
         terminal: std::io::stderr().is_terminal(),
         jobs,
@@ -449,20 +507,22 @@ pub fn compute_missing(p: &Pipeline, o: &Options, cases: &[CaseDef]) -> Result<(
                     let id = c.id();
                     {
                         let mut b = board.lock().unwrap();
-                        let est = b.estimates.remove(&id).unwrap_or(0.0);
                         b.running
                             .insert(id.clone(), (0.0, c.resolved.end, String::new()));
-                        b.estimates.insert(id.clone(), est);
                         b.show(&id, "starting");
                     }
                     let mut log = |pr: &crate::scene::Progress| {
                         let mut b = board.lock().unwrap();
+                        b.first_progress
+                            .entry(id.clone())
+                            .or_insert((Instant::now(), pr.time));
                         b.running
                             .insert(id.clone(), (pr.time, pr.end, pr.line.to_string()));
                         b.show(&id, pr.line);
                     };
                     let result = pool.install(|| o.cache.compute(c, o.force, wait, &mut log));
                     let mut b = board.lock().unwrap();
+                    b.ended(&id);
                     b.running.remove(&id);
                     if let Ok(None) = result {
                         b.show(&id, "being computed by another process; taken up later");
@@ -831,6 +891,8 @@ mod tests {
             stopped: 0,
             running: BTreeMap::new(),
             estimates: BTreeMap::new(),
+            first_progress: BTreeMap::new(),
+            measured: (0.0, 0.0),
             started: Instant::now(),
             terminal: false,
             jobs: 1,
@@ -846,5 +908,45 @@ mod tests {
             "{}",
             b.head()
         );
+    }
+
+    #[test]
+    fn the_eta_scales_the_cost_model_by_the_measured_speed() {
+        let ago = |s: u64| Instant::now() - std::time::Duration::from_secs(s);
+        let mut b = Board {
+            total: 3,
+            done: 0,
+            stopped: 0,
+            running: BTreeMap::new(),
+            estimates: BTreeMap::from([("a".into(), 400.0), ("q".into(), 1000.0)]),
+            first_progress: BTreeMap::new(),
+            measured: (0.0, 0.0),
+            started: ago(1000),
+            terminal: false,
+            jobs: 1,
+        };
+        // Nothing measured yet: the model alone (a not started, q queued).
+        assert_eq!(b.eta(), 1400.0);
+        assert!(!b.head().contains("measured"), "{}", b.head());
+        // a resumed at t = 2 of 10 and reached t = 6 in 320 s: 40 % of its 400 modelled
+        // seconds, i.e. 160 s of model in 320 s of wall, twice the model.
+        b.running.insert("a".into(), (6.0, 10.0, String::new()));
+        b.first_progress.insert("a".into(), (ago(320), 2.0));
+        let r = b.measured_ratio().expect("160 s of model covered");
+        assert!((r - 2.0).abs() < 0.02, "ratio {r}");
+        // Left: 40 % of a and all of q, 1160 s of model, twice that.
+        assert!((b.eta() - 2320.0).abs() < 30.0, "eta {}", b.eta());
+        assert!(
+            b.head().contains("(cost model x 2.0, measured)"),
+            "{}",
+            b.head()
+        );
+        // a ends there: the measurement is kept once it is no longer running.
+        b.ended("a");
+        b.running.remove("a");
+        b.estimates.remove("a");
+        let r = b.measured_ratio().expect("kept");
+        assert!((r - 2.0).abs() < 0.02, "ratio {r}");
+        assert!((b.eta() - 2000.0).abs() < 30.0, "eta {}", b.eta());
     }
 }
