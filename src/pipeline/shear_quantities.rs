@@ -185,12 +185,23 @@ pub fn insert(data: &CaseData, case: &CaseDef, q: &mut BTreeMap<&'static str, Va
 /// vesicle and the double layers (the bilayer slides over the cytoskeleton), the mesh's
 /// vertices (`marker_frequency`, material points of its one layer) for the capsule.
 fn tt_frequency(data: &CaseData, case: &CaseDef) -> f64 {
-    let key = if case.resolved.model.kind == crate::model::ModelKind::Capsule {
+    let capsule = case.resolved.model.kind == crate::model::ModelKind::Capsule;
+    membrane_frequency(&data.summary, capsule)
+}
+
+/// [`tt_frequency`] from a run's `summary.json`: NaN unless the run's classification is
+/// tank-treading (the markers of a tumbling cell turn with the body: its tumbling rate, not
+/// a tank-treading frequency) and both markers have a frequency.
+fn membrane_frequency(summary: &serde_json::Value, capsule: bool) -> f64 {
+    if summary["classification"]["regime"].as_str() != Some("tank-treading") {
+        return f64::NAN;
+    }
+    let key = if capsule {
         "marker_frequency"
     } else {
         "bilayer_marker_frequency"
     };
-    let f: Vec<f64> = data.summary[key]
+    let f: Vec<f64> = summary[key]
         .as_array()
         .map(|a| {
             a.iter()
@@ -272,6 +283,30 @@ mod tests {
         for (a, b) in c.iter().zip(want) {
             assert!((a - b).abs() < 1e-12, "{c:?}");
         }
+    }
+
+    /// The membrane frequency is the mean of the two shear-plane markers' (the bilayer's
+    /// for the double layers), and none for a cell that does not tank-tread.
+    #[test]
+    fn membrane_frequency_only_of_a_tank_treading_cell() {
+        let run = |regime: &str| {
+            serde_json::json!({
+                "classification": { "regime": regime },
+                "marker_frequency": [0.02, 0.04, 0.5],
+                "bilayer_marker_frequency": [0.01, 0.03, null],
+            })
+        };
+        let tt = run("tank-treading");
+        assert!((membrane_frequency(&tt, true) - 0.03).abs() < 1e-15);
+        assert!((membrane_frequency(&tt, false) - 0.02).abs() < 1e-15);
+        for regime in ["tumbling", "undetermined"] {
+            assert!(membrane_frequency(&run(regime), true).is_nan(), "{regime}");
+        }
+        let one = serde_json::json!({
+            "classification": { "regime": "tank-treading" },
+            "marker_frequency": [0.02],
+        });
+        assert!(membrane_frequency(&one, true).is_nan());
     }
 
     /// The transient of a decaying start into a steady oscillation ends where the signal
