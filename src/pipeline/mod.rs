@@ -343,16 +343,22 @@ impl Board {
     /// The cost model's seconds and the wall seconds of the work done in this run (ended
     /// cases and the covered part of the running ones).
     fn progress_measured(&self) -> (f64, f64) {
-        let mut m = self.measured;
-        for (id, (t, end, _)) in &self.running {
-            if let (Some((since, t0)), Some(est)) =
-                (self.first_progress.get(id), self.estimates.get(id))
-            {
-                m.0 += est * ((t - t0) / end).max(0.0);
-                m.1 += since.elapsed().as_secs_f64();
-            }
-        }
-        m
+        self.running
+            .keys()
+            .filter_map(|id| self.covered(id))
+            .fold(self.measured, |m, c| (m.0 + c.0, m.1 + c.1))
+    }
+
+    /// For a running case that has reported progress: the cost model's seconds of the part
+    /// of its span covered in this run, and the wall seconds since its first report.
+    fn covered(&self, id: &str) -> Option<(f64, f64)> {
+        let (since, t0) = self.first_progress.get(id)?;
+        let (t, end, _) = self.running.get(id)?;
+        let est = self.estimates.get(id)?;
+        Some((
+            est * ((t - t0) / end).max(0.0),
+            since.elapsed().as_secs_f64(),
+        ))
     }
 
     /// Wall seconds per second of the cost model, as measured in this run once a minute
@@ -364,14 +370,11 @@ impl Board {
 
     /// Records the end of case `id` (its last progress at time `t` of `end`).
     fn ended(&mut self, id: &str) {
-        if let (Some((since, t0)), Some((t, end, _)), Some(est)) = (
-            self.first_progress.remove(id),
-            self.running.get(id),
-            self.estimates.get(id),
-        ) {
-            self.measured.0 += est * ((t - t0) / end).max(0.0);
-            self.measured.1 += since.elapsed().as_secs_f64();
+        if let Some((model, wall)) = self.covered(id) {
+            self.measured.0 += model;
+            self.measured.1 += wall;
         }
+        self.first_progress.remove(id);
     }
 
     /// The cost model's estimate of what is left, scaled by [`Self::measured_ratio`].
