@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Regenerates the README's table of checks (study, id, paper line, expectation, the
-profiles where each is evaluated) from pipeline.toml, in the pipeline's study order.
+"""Regenerates the README's table of checks (study, id, paper line, and the expectation at
+each profile where it is evaluated: the check's own, or its `at.PROFILE` one) from
+pipeline.toml, in the pipeline's study order.
 tests/system/pipeline.rs (`readme_lists_every_check`) fails when the table is out of date."""
 import sys
 import tomllib
@@ -8,12 +9,14 @@ from pathlib import Path
 
 root = Path(__file__).resolve().parent.parent
 p = tomllib.loads((root / "pipeline.toml").read_text())
-rows = ["| study | check | paper line | expectation | ci | quick | paper |",
-        "|---|---|---|---|---|---|---|"]
+rows = ["| study | check | paper line | ci | quick | paper |",
+        "|---|---|---|---|---|---|"]
 for study in p["pipeline"]["studies"]:
     for c in p["studies"].get(study, {}).get("checks", []):  # the tradeoff has none
-        marks = " | ".join("x" if pr in c["profiles"] else "" for pr in ("ci", "quick", "paper"))
-        rows.append(f"| {study} | `{c['id']}` | L{c['line']} | {c['expectation']} | {marks} |")
+        at = c.get("at", {})
+        marks = " | ".join(at.get(pr, c)["expectation"] if pr in c["profiles"] else ""
+                           for pr in ("ci", "quick", "paper"))
+        rows.append(f"| {study} | `{c['id']}` | L{c['line']} | {marks} |")
 readme = root / "README.md"
 lines = readme.read_text().split("\n")
 start = lines.index(rows[0])

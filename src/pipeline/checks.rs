@@ -67,9 +67,9 @@ pub fn evaluate(
         expr: check.expr.clone(),
         tolerance: check.tolerance,
         measured: BTreeMap::new(),
-        expectation: check.expectation,
+        expectation: check.expectation_at(profile).0,
         verdict: String::new(),
-        note: check.reason.clone(),
+        note: check.expectation_at(profile).1.map(str::to_string),
         profile: profile.into(),
     };
     if !check.profiles.iter().any(|p| p == profile) {
@@ -157,6 +157,7 @@ mod tests {
             expectation,
             reason: Some("r".into()),
             profiles: vec!["ci".into()],
+            at: BTreeMap::new(),
         }
     }
 
@@ -203,6 +204,30 @@ mod tests {
             &qs(0.5),
         );
         assert!(now.newly_holds() && !now.fails());
+    }
+
+    #[test]
+    fn a_profile_can_have_its_own_expectation() {
+        use crate::pipeline::config::ProfileExpectation;
+        let mut c = spec("a.frequency < 1", Expectation::Differs);
+        c.profiles.push("paper".into());
+        c.at.insert(
+            "paper".into(),
+            ProfileExpectation {
+                expectation: Expectation::Holds,
+                reason: None,
+            },
+        );
+        // The same measurement: as recorded at ci, expected to hold at paper.
+        let ci = evaluate("s", "ci", &c, &qs(0.5));
+        assert_eq!(ci.expectation, Expectation::Differs);
+        assert_eq!(ci.note.as_deref(), Some("r"));
+        assert!(ci.newly_holds());
+        let paper = evaluate("s", "paper", &c, &qs(0.5));
+        assert_eq!(paper.expectation, Expectation::Holds);
+        assert_eq!(paper.note, None);
+        assert!(!paper.fails() && !paper.newly_holds());
+        assert!(evaluate("s", "paper", &c, &qs(1.5)).fails());
     }
 
     #[test]

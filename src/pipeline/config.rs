@@ -163,6 +163,32 @@ pub struct CheckSpec {
     pub reason: Option<String>,
     /// The profiles at which the check is meaningful (measured, not assumed).
     pub profiles: Vec<String>,
+    /// The expectation measured at one profile where it is not the check's own
+    /// (`[studies.S.checks.at.PROFILE]`, after the check's `[[studies.S.checks]]`): a
+    /// conclusion can come out at the paper's resolution and not at the quick one, or the
+    /// other way round. Each profile named here must be one of `profiles`.
+    #[serde(default)]
+    pub at: BTreeMap<String, ProfileExpectation>,
+}
+
+/// `[studies.S.checks.at.PROFILE]`: a check's expectation at one profile.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileExpectation {
+    pub expectation: Expectation,
+    /// Required for `differs`: the measured numbers and why, at this profile.
+    pub reason: Option<String>,
+}
+
+impl CheckSpec {
+    /// The expectation at `profile` and its reason: the profile's own
+    /// (`at.PROFILE`) where there is one, else the check's.
+    pub fn expectation_at(&self, profile: &str) -> (Expectation, Option<&str>) {
+        match self.at.get(profile) {
+            Some(e) => (e.expectation, e.reason.as_deref()),
+            None => (self.expectation, self.reason.as_deref()),
+        }
+    }
 }
 
 /// `[[studies.NAME.figures]]`.
@@ -682,13 +708,28 @@ impl Pipeline {
                     ));
                 }
             }
+            let needs_reason =
+                "an expectation \"differs\" needs its reason: the measured numbers and why";
             if c.expectation == Expectation::Differs
                 && c.reason.as_deref().unwrap_or("").trim().is_empty()
             {
-                return Err(self.err(
-                    format!("{k}.reason"),
-                    "an expectation \"differs\" needs its reason: the measured numbers and why",
-                ));
+                return Err(self.err(format!("{k}.reason"), needs_reason));
+            }
+            for (p, e) in &c.at {
+                if !c.profiles.contains(p) {
+                    return Err(self.err(
+                        format!("{k}.at.{p}"),
+                        format!(
+                            "profile {p:?} is not one at which the check is meaningful (its profiles: {:?})",
+                            c.profiles
+                        ),
+                    ));
+                }
+                if e.expectation == Expectation::Differs
+                    && e.reason.as_deref().unwrap_or("").trim().is_empty()
+                {
+                    return Err(self.err(format!("{k}.at.{p}.reason"), needs_reason));
+                }
             }
             for p in &c.profiles {
                 if !self.file.profiles.contains_key(p) {

@@ -257,6 +257,22 @@ fn bad_pipeline_files_exit_two_naming_the_problem() {
             good.replace("name = \"b\"", "name = \"b\"\npartner = \"c\""),
             "partner",
         ),
+        // A profile's own expectation: only at a profile of the check, and `differs`
+        // with its reason.
+        (
+            good.replace(
+                "reason = \"D is positive in shear\"\nprofiles = [\"ci\"]\n",
+                "reason = \"D is positive in shear\"\nprofiles = [\"ci\"]\n[studies.tiny.checks.at.other]\nexpectation = \"holds\"\n",
+            ),
+            "at.other",
+        ),
+        (
+            good.replace(
+                "reason = \"D is positive in shear\"\nprofiles = [\"ci\"]\n",
+                "reason = \"D is positive in shear\"\nprofiles = [\"ci\", \"other\"]\n[studies.tiny.checks.at.other]\nexpectation = \"differs\"\n",
+            ),
+            "at.other.reason",
+        ),
     ];
     for (i, (text_, needle)) in cases.iter().enumerate() {
         let dir = tmp(&format!("bad{i}"));
@@ -362,29 +378,25 @@ fn the_project_pipeline_is_valid() {
 /// The README's table of checks is the pipeline's (scripts/check_table.py regenerates it).
 #[test]
 fn readme_lists_every_check() {
-    use rbcflow::pipeline::config::Expectation;
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let p = rbcflow::pipeline::config::Pipeline::load(&root.join("pipeline.toml")).unwrap();
     let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
     let mut n = 0;
     for (study, s) in &p.file.studies {
         for c in &s.checks {
-            let e = match c.expectation {
-                Expectation::Holds => "holds",
-                Expectation::Differs => "differs",
-            };
+            // The expectation at each profile where the check is evaluated.
             let marks: Vec<&str> = ["ci", "quick", "paper"]
                 .iter()
                 .map(|pr| {
                     if c.profiles.iter().any(|x| x == pr) {
-                        "x"
+                        c.expectation_at(pr).0.word()
                     } else {
                         ""
                     }
                 })
                 .collect();
             let row = format!(
-                "| {study} | `{}` | L{} | {e} | {} |",
+                "| {study} | `{}` | L{} | {} |",
                 c.id,
                 c.line,
                 marks.join(" | ")
