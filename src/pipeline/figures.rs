@@ -41,13 +41,14 @@ pub fn model_color(kind: ModelKind) -> Rgb {
     }
 }
 
-/// `"line"`, `"dashed"`, `"points"`, `"line-points"`.
+/// `"line"`, `"dashed"`, `"points"`, `"line-points"`, `"open-points"`.
 pub fn parse_mark(s: &str) -> Option<Mark> {
     match s {
         "line" => Some(Mark::Line),
         "dashed" => Some(Mark::Dashed),
         "points" => Some(Mark::Points),
         "line-points" => Some(Mark::LinePoints),
+        "open-points" => Some(Mark::OpenPoints),
         _ => None,
     }
 }

@@ -156,7 +156,9 @@ pub fn write(
                 escape(&r.statement),
                 r.paper_line,
                 escape(&measured.join(", ")),
+                // The tolerance, unless the expression's `tol` already lists it.
                 r.tolerance
+                    .filter(|_| !r.measured.contains_key("tol"))
                     .map(|t| format!("; tol = {t}"))
                     .unwrap_or_default(),
                 r.expectation.word(),

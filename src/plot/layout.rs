@@ -20,6 +20,8 @@ pub(crate) mod text {
 
 /// Height of the title strip when the figure has a title.
 const TITLE_STRIP: u32 = 40;
+/// The smallest title font size a long title is shrunk to.
+const MIN_TITLE: f64 = 13.0;
 /// Line height and padding of the note strip.
 const NOTE_LINE: u32 = 19;
 const NOTE_PAD: u32 = 12;
@@ -53,6 +55,9 @@ pub(crate) fn text_width(s: &str, size: f64) -> u32 {
 pub(crate) struct FigureLayout {
     pub size: (u32, u32),
     pub title_height: u32,
+    /// Font size of the title: [`text::TITLE`], or smaller so that a long title fits
+    /// the width (not below [`MIN_TITLE`]).
+    pub title_size: f64,
     /// The caption note broken into lines that fit the width.
     pub note_lines: Vec<String>,
 }
@@ -61,6 +66,11 @@ impl FigureLayout {
     pub fn new(fig: &Figure) -> Self {
         let width = fig.cols as u32 * fig.panel_size.0;
         let title_height = if fig.title.is_some() { TITLE_STRIP } else { 0 };
+        let title_size = fig
+            .title
+            .as_deref()
+            .map(|t| fitted_size(t, width.saturating_sub(2 * NOTE_PAD), text::TITLE))
+            .unwrap_or(text::TITLE);
         let note_lines = fig
             .caption_note
             .as_deref()
@@ -75,6 +85,7 @@ impl FigureLayout {
         FigureLayout {
             size: (width, height),
             title_height,
+            title_size,
             note_lines,
         }
     }
@@ -110,6 +121,16 @@ pub(crate) fn plot_box(
     ((x0, y0), (width, height))
 }
 
+/// The largest font size up to `size`, in steps of half a pixel, at which `s` is at most
+/// `width` pixels wide; [`MIN_TITLE`] if none is.
+fn fitted_size(s: &str, width: u32, size: f64) -> f64 {
+    let mut f = size;
+    while f > MIN_TITLE && text_width(s, f) > width {
+        f -= 0.5;
+    }
+    f.max(MIN_TITLE)
+}
+
 /// Greedy word wrap of `s` to lines at most `width` pixels wide at `size`.
 fn wrap(s: &str, width: u32, size: f64) -> Vec<String> {
     let mut lines = Vec::new();
@@ -130,4 +151,28 @@ fn wrap(s: &str, width: u32, size: f64) -> Vec<String> {
         lines.push(line);
     }
     lines
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_title_is_shrunk_to_fit_and_a_short_one_is_not() {
+        let short = "Figure 9";
+        assert_eq!(fitted_size(short, 760, text::TITLE), text::TITLE);
+        let long =
+            "Tank-treading frequency against shear rate, eta_ext = 28.9 mPa s (paper figure 20)";
+        assert!(
+            text_width(long, text::TITLE) > 736,
+            "the example must overflow"
+        );
+        let f = fitted_size(long, 736, text::TITLE);
+        assert!(f < text::TITLE && f >= MIN_TITLE);
+        assert!(text_width(long, f) <= 736);
+        // Half a pixel larger would not fit: the largest size that does.
+        assert!(f == text::TITLE || text_width(long, f + 0.5) > 736);
+        // A title that cannot fit at all stops at the floor.
+        assert_eq!(fitted_size(&long.repeat(4), 736, text::TITLE), MIN_TITLE);
+    }
 }

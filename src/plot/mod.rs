@@ -127,6 +127,9 @@ pub enum Mark {
     Points,
     /// Solid line with filled circles at the data points.
     LinePoints,
+    /// Open circles (larger than the filled ones), no line: a comparison series drawn
+    /// over another's points without hiding them.
+    OpenPoints,
 }
 
 /// One curve or point set of a panel.

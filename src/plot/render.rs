@@ -47,7 +47,7 @@ impl Picture for FigurePlan<'_> {
             root.draw(&Text::new(
                 title.as_str(),
                 at,
-                style(text::TITLE, BLACK).pos(pos),
+                style(self.layout.title_size, BLACK).pos(pos),
             ))?;
         }
         for panel in &self.panels {
@@ -229,11 +229,21 @@ fn draw_series_and_legend<'a, DB: DrawingBackend + 'a>(
                     chart.draw_series(DashedLineSeries::new(piece, 9, 6, line))?;
                 }
             }
-            Mark::Points => {}
+            Mark::Points | Mark::OpenPoints => {}
         }
-        if matches!(s.mark, Mark::Points | Mark::LinePoints) {
-            let pts = scale::visible_points(&s.points, p.scales, p.x, p.y);
-            chart.draw_series(pts.into_iter().map(|pt| Circle::new(pt, 3, color.filled())))?;
+        let pts = || scale::visible_points(&s.points, p.scales, p.x, p.y);
+        match s.mark {
+            Mark::Points | Mark::LinePoints => {
+                chart.draw_series(
+                    pts()
+                        .into_iter()
+                        .map(|pt| Circle::new(pt, 3, color.filled())),
+                )?;
+            }
+            Mark::OpenPoints => {
+                chart.draw_series(pts().into_iter().map(|pt| Circle::new(pt, 6, line)))?;
+            }
+            Mark::Line | Mark::Dashed => {}
         }
     }
 
@@ -313,6 +323,9 @@ fn legend_glyph<'a, DB: DrawingBackend + 'a>(
                 + PathElement::new(vec![(14, 0), (24, 0)], line)
         }),
         Mark::Points => anno.legend(move |at| EmptyElement::at(at) + Circle::new((12, 0), 3, dot)),
+        Mark::OpenPoints => {
+            anno.legend(move |at| EmptyElement::at(at) + Circle::new((12, 0), 6, line))
+        }
         Mark::LinePoints => anno.legend(move |at| {
             EmptyElement::at(at)
                 + PathElement::new(vec![(0, 0), (24, 0)], line)
