@@ -81,6 +81,11 @@ pub struct Study {
     pub checks: Vec<CheckSpec>,
     #[serde(default)]
     pub fits: Vec<FitSpec>,
+    /// What the study finds, by profile (`[studies.S.conclusions]`, `paper = "..."`):
+    /// the answer to the question the study was run for, with the measured numbers, written
+    /// after the runs (like a check's reason); into the report under the study's heading.
+    #[serde(default)]
+    pub conclusions: BTreeMap<String, String>,
 }
 
 /// `[[studies.NAME.fits]]`: a power law `y = a x^b` of two quantities across the cases
@@ -619,6 +624,22 @@ impl Pipeline {
                         ));
                     }
                 }
+            }
+        }
+        for pname in study.conclusions.keys() {
+            if !self.file.profiles.contains_key(pname) {
+                return Err(self.err(
+                    key(&format!("conclusions.{pname}")),
+                    format!(
+                        "unknown profile {pname:?} (allowed: {})",
+                        self.file
+                            .profiles
+                            .keys()
+                            .cloned()
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ));
             }
         }
         for f in &study.fits {

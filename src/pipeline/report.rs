@@ -118,6 +118,14 @@ pub fn write(
                 d.formulas
             );
         }
+        if let Some(c) = study.conclusions.get(&o.profile) {
+            let _ = writeln!(
+                s,
+                "**What this study finds at profile `{}`** (written from the runs below): {}\n",
+                o.profile,
+                c.trim()
+            );
+        }
         let ids: Vec<&str> = study.figures.iter().map(|f| f.id.as_str()).collect();
         for f in figs.iter().filter(|f| ids.contains(&f.id.as_str())) {
             let _ = writeln!(s, "### {}: {}\n", f.id, f.title);

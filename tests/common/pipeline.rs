@@ -70,6 +70,9 @@ model = {{ kind = "capsule" }}
 time = {{ end = {end:?}, scheme = "explicit" }}
 output = {{ every = 0.05 }}
 
+[studies.tiny.conclusions]
+ci = "the tiny runs end where they should"
+
 [[studies.tiny.cases]]
 name = "a"
 [[studies.tiny.cases]]

@@ -81,6 +81,11 @@ fn run_then_cached_rerun_figures_and_checks() {
         report.contains("reaches-the-end") && report.contains("differs, as recorded"),
         "{report}"
     );
+    // The study's conclusion at this profile, under its heading.
+    assert!(
+        report.contains("**What this study finds at profile `ci`** (written from the runs below): the tiny runs end where they should"),
+        "{report}"
+    );
     let checks: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(figs.join("checks.json")).unwrap()).unwrap();
     let rows = checks.as_array().unwrap();
@@ -256,6 +261,10 @@ fn bad_pipeline_files_exit_two_naming_the_problem() {
         (
             good.replace("name = \"b\"", "name = \"b\"\npartner = \"c\""),
             "partner",
+        ),
+        (
+            good.replace("[studies.tiny.conclusions]\nci", "[studies.tiny.conclusions]\nnope"),
+            "conclusions.nope",
         ),
         // A profile's own expectation: only at a profile of the check, and `differs`
         // with its reason.
