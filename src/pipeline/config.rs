@@ -267,7 +267,7 @@ pub struct PanelSpec {
     pub ref_lines: Vec<RefLineSpec>,
     /// Draw the legend (default true; off when another panel has the same series).
     pub legend: Option<bool>,
-    /// Section panels: "xy", "xz" or "yz".
+    /// Section panels: "xy", "xz" or "yz" (abscissa first), or "yx", "zx", "zy".
     pub plane: Option<String>,
     /// Section and surface panels: the time (t*; 0 or a snapshot time of the cases).
     pub time: Option<f64>,

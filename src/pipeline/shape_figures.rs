@@ -68,7 +68,7 @@ pub fn check_panel(p: &PanelSpec, names: &[String]) -> Result<(), String> {
             let plane = p.plane.as_deref().unwrap_or("");
             if SectionPlane::parse(plane).is_none() {
                 return Err(format!(
-                    "plane = {plane:?} (allowed: \"xy\", \"xz\", \"yz\")"
+                    "plane = {plane:?} (allowed: \"xy\", \"xz\", \"yz\", or swapped on the page: \"yx\", \"zx\", \"zy\")"
                 ));
             }
         }

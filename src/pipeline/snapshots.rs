@@ -22,31 +22,46 @@ use crate::surface::LoopSurface;
 /// a section's chordal error is ~2e-4 R ([`crate::observe::section`]), below a line width.
 pub const SAMPLE_LEVEL: usize = 5;
 
-/// A coordinate plane of a section.
+/// A coordinate plane of a section, with the order of its two axes on the page: `Xy` draws
+/// x to the right and y up, `Yx` the same plane with y to the right and x up (for a case
+/// whose cell is turned by 90 degrees against another's, e.g. the extension's prolate
+/// references, drawn as the paper's frame).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SectionPlane {
     Xy,
     Xz,
     Yz,
+    Yx,
+    Zx,
+    Zy,
 }
 
 impl SectionPlane {
-    /// `"xy"`, `"xz"`, `"yz"`.
+    /// `"xy"`, `"xz"`, `"yz"`, and the same planes with their axes swapped on the page,
+    /// `"yx"`, `"zx"`, `"zy"`.
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "xy" => Some(Self::Xy),
             "xz" => Some(Self::Xz),
             "yz" => Some(Self::Yz),
+            "yx" => Some(Self::Yx),
+            "zx" => Some(Self::Zx),
+            "zy" => Some(Self::Zy),
             _ => None,
         }
     }
 
-    /// The in-plane axes `(u, v)` drawn as abscissa and ordinate, and the normal axis.
+    /// The in-plane axes `(u, v)` drawn as abscissa and ordinate, and the normal axis
+    /// (the section is the same for both orders; its loops run counter-clockwise about
+    /// `+e_normal`).
     pub fn axes(self) -> (usize, usize, usize) {
         match self {
             Self::Xy => (0, 1, 2),
             Self::Xz => (0, 2, 1),
             Self::Yz => (1, 2, 0),
+            Self::Yx => (1, 0, 2),
+            Self::Zx => (2, 0, 1),
+            Self::Zy => (2, 1, 0),
         }
     }
 
@@ -64,6 +79,9 @@ impl SectionPlane {
             Self::Xy => "xy",
             Self::Xz => "xz",
             Self::Yz => "yz",
+            Self::Yx => "yx",
+            Self::Zx => "zx",
+            Self::Zy => "zy",
         }
     }
 }
@@ -271,6 +289,23 @@ pub fn at_time(states: &[SampledState], t: f64) -> Option<&SampledState> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every plane name parses back to itself; a swapped plane has its partner's normal
+    /// and its two axes the other way round; the normal is the axis not drawn.
+    #[test]
+    fn swapped_planes_draw_the_same_plane_the_other_way_round() {
+        for (a, b) in [("xy", "yx"), ("xz", "zx"), ("yz", "zy")] {
+            let (pa, pb) = (SectionPlane::parse(a).unwrap(), SectionPlane::parse(b).unwrap());
+            assert_eq!((pa.name(), pb.name()), (a, b));
+            let ((u, v, n), (ub, vb, nb)) = (pa.axes(), pb.axes());
+            assert_eq!((ub, vb, nb), (v, u, n));
+            assert_eq!(u + v + n, 3, "{a}: three distinct axes");
+            assert_eq!(SectionPlane::normal_to(n), pa);
+            let letter = |k: usize| ["x", "y", "z"][k];
+            assert_eq!(format!("{}{}", letter(ub), letter(vb)), b);
+        }
+        assert!(SectionPlane::parse("xx").is_none());
+    }
 
     /// 1 for an equilateral triangle, sqrt(3)/2 for the right isosceles one, 0 when flat.
     #[test]
