@@ -819,8 +819,9 @@ pub fn figures(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
 
 /// `rbcflow check`: evaluates the checks from the cache only, writes `checks.json`.
 pub fn check(p: &Pipeline, o: &Options) -> Result<Outcome, PipelineError> {
-    let (out, _, _, _) = evaluate_all(p, o, false, false)?;
-    report::write_checks_json(&o.figures, &out.rows)?;
+    let (out, states, _, _) = evaluate_all(p, o, false, false)?;
+    let rerun: Vec<&str> = states.iter().map(|st| st.name.as_str()).collect();
+    report::write_checks_merged(p, o, &rerun, &out.rows)?;
     Ok(out)
 }
 

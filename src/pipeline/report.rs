@@ -42,6 +42,22 @@ fn escape(s: &str) -> String {
     s.replace('|', "\\|").replace('\n', " ")
 }
 
+/// Writes `checks.json` for `rbcflow check`: `rows` for the studies in `rerun`, the rows
+/// of the other studies kept from the folder's previous `checks.json` of the same profile
+/// (as [`write`] keeps them), so that `check --study S` changes S's rows only.
+pub fn write_checks_merged(
+    p: &Pipeline,
+    o: &Options,
+    rerun: &[&str],
+    rows: &[CheckRow],
+) -> Result<(), PipelineError> {
+    let previous = Previous::read(&o.figures, &o.profile);
+    write_checks_json(
+        &o.figures,
+        &previous.merged_rows(&p.file.pipeline.studies, rerun, rows),
+    )
+}
+
 /// Writes `REPORT.md` (with the trade-off study's section when given) and `checks.json`.
 pub fn write(
     p: &Pipeline,
@@ -81,10 +97,11 @@ pub fn write(
     );
     let _ = writeln!(
         s,
-        "Checks: {} hold as the paper says; {} differ from the paper, as recorded with the reason; {} FAIL (expected to hold); {} newly hold; {} not evaluated; {} skipped at this profile.\n",
+        "Checks: {} hold as the paper says; {} differ from the paper, as recorded with the reason; {} FAIL (expected to hold; {} of them because they are not evaluated); {} newly hold; {} not evaluated (a case missing from the cache, or a quantity undetermined); {} skipped at this profile.\n",
         count(&|r| r.expectation == Expectation::Holds && r.verdict == "holds"),
         count(&|r| r.expectation == Expectation::Differs && r.verdict == "differs"),
         count(&|r| r.fails()),
+        count(&|r| r.fails() && r.verdict == "not-evaluated"),
         count(&|r| r.newly_holds()),
         count(&|r| r.verdict == "not-evaluated"),
         count(&|r| r.verdict == "skipped"),

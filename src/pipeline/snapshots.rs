@@ -295,7 +295,10 @@ mod tests {
     #[test]
     fn swapped_planes_draw_the_same_plane_the_other_way_round() {
         for (a, b) in [("xy", "yx"), ("xz", "zx"), ("yz", "zy")] {
-            let (pa, pb) = (SectionPlane::parse(a).unwrap(), SectionPlane::parse(b).unwrap());
+            let (pa, pb) = (
+                SectionPlane::parse(a).unwrap(),
+                SectionPlane::parse(b).unwrap(),
+            );
             assert_eq!((pa.name(), pb.name()), (a, b));
             let ((u, v, n), (ub, vb, nb)) = (pa.axes(), pb.axes());
             assert_eq!((ub, vb, nb), (v, u, n));

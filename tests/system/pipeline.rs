@@ -742,6 +742,7 @@ fn a_selective_rerun_keeps_the_report_of_the_other_studies() {
     for args in [
         &["figures", "--study", "twin"][..],
         &["run", "--study", "tiny"],
+        &["check", "--study", "twin"],
     ] {
         let o = env.run(args);
         assert!(o.status.success(), "{args:?}: {}", text(&o));
