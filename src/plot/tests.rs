@@ -468,3 +468,56 @@ fn samples() {
     super::fig01_models(&dir.join("fig01.png"), &dir.join("fig01.svg")).unwrap();
     super::fig08_shear_frame(&dir.join("fig08.png"), &dir.join("fig08.svg")).unwrap();
 }
+
+#[test]
+fn open_points_are_rings_around_the_data_point() {
+    let dir = scratch("open");
+    let (png, svg) = (dir.join("o.png"), dir.join("o.svg"));
+    let panel = Panel::new(
+        Axis::linear("x").range(0.0, 4.0),
+        Axis::linear("y").range(0.0, 4.0),
+    )
+    .series(Series::new(
+        super::Mark::OpenPoints,
+        colors::CAPSULE,
+        [(2.0, 2.0)],
+    ));
+    let fig = Figure::single(panel);
+    render(&fig, &png, &svg).unwrap();
+    let img = Image::read(&png);
+    let plan = FigurePlan::new(&fig).unwrap();
+    let ((x0, y0), (w, h)) = plan.panels[0].plot;
+    let (cx, cy) = (
+        (x0 as f64 + 0.5 * (w - 1) as f64).round() as u32,
+        (y0 as f64 + 0.5 * (h - 1) as f64).round() as u32,
+    );
+    let blue = colors::CAPSULE;
+    // The ring (radius 6 px, 2 px wide) is drawn around the point, its inside left empty.
+    assert!(
+        img.count(blue, cx - 9..cx + 10, cy - 9..cy + 10) > 20,
+        "a ring"
+    );
+    // Its centre: the centroid of the ring's pixels (within a pixel of the data point).
+    let ring: Vec<(u32, u32)> = (cy - 9..cy + 10)
+        .flat_map(|y| (cx - 9..cx + 10).map(move |x| (x, y)))
+        .filter(|&(x, y)| img.at(x, y) == blue)
+        .collect();
+    let n = ring.len() as f64;
+    let mx = (ring.iter().map(|p| p.0 as f64).sum::<f64>() / n).round() as u32;
+    let my = (ring.iter().map(|p| p.1 as f64).sum::<f64>() / n).round() as u32;
+    assert!(
+        mx.abs_diff(cx) <= 1 && my.abs_diff(cy) <= 1,
+        "centred on the point"
+    );
+    assert_eq!(
+        img.count(blue, mx - 2..mx + 3, my - 2..my + 3),
+        0,
+        "an empty centre"
+    );
+    assert_eq!(
+        img.count(blue, x0 as u32..cx - 12, y0 as u32..y0 as u32 + h),
+        0,
+        "nothing else"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
