@@ -423,20 +423,16 @@ impl Pipeline {
 
     /// The profile named `name`, or an error listing the allowed names.
     pub fn profile(&self, name: &str) -> Result<&Profile, ConfigError> {
-        self.file.profiles.get(name).ok_or_else(|| {
-            self.err(
-                "profile",
-                format!(
-                    "unknown profile {name:?} (allowed: {})",
-                    self.file
-                        .profiles
-                        .keys()
-                        .cloned()
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
-        })
+        self.file
+            .profiles
+            .get(name)
+            .ok_or_else(|| self.err("profile", self.unknown_profile(name)))
+    }
+
+    /// "unknown profile NAME (allowed: ...)": the message of a profile name not defined.
+    fn unknown_profile(&self, name: &str) -> String {
+        let allowed: Vec<&str> = self.file.profiles.keys().map(String::as_str).collect();
+        format!("unknown profile {name:?} (allowed: {})", allowed.join(", "))
     }
 
     /// The studies run at `profile`, in pipeline order, restricted to `only` when not
@@ -630,15 +626,7 @@ impl Pipeline {
             if !self.file.profiles.contains_key(pname) {
                 return Err(self.err(
                     key(&format!("conclusions.{pname}")),
-                    format!(
-                        "unknown profile {pname:?} (allowed: {})",
-                        self.file
-                            .profiles
-                            .keys()
-                            .cloned()
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
+                    self.unknown_profile(pname),
                 ));
             }
         }
