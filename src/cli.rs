@@ -52,6 +52,9 @@ enum Command {
     Check(crate::pipeline_cli::RunArgs),
     /// Compute one case (study/case) into the cache (what a cluster job calls).
     Case(crate::pipeline_cli::CaseArgs),
+    /// Copy the profile's cache entries into a store kept under version control (the
+    /// repository's `results/`), from which `--store` brings them back on another machine.
+    Archive(crate::pipeline_cli::ArchiveArgs),
     /// Submit the missing cases to Slurm: a job array (one `rbcflow case` per task) and a
     /// final job (figures, checks) after it; --dry-run prints the scripts.
     Submit(crate::pipeline_cli::SubmitArgs),
@@ -215,6 +218,7 @@ pub fn run(cli: Cli) -> CliResult {
     match cli.command {
         Command::Run(a) => crate::pipeline_cli::run(a),
         Command::List(a) => crate::pipeline_cli::list(a),
+        Command::Archive(a) => crate::pipeline_cli::archive(a),
         Command::Figures(a) => crate::pipeline_cli::figures(a),
         Command::Check(a) => crate::pipeline_cli::check(a),
         Command::Case(a) => crate::pipeline_cli::case(a),

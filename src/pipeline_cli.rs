@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use rbcflow::pipeline::store::{Store, Tally, Transfer};
 use rbcflow::pipeline::{self, cache::Cache, config::Pipeline, Options, Outcome};
 
 /// The error that makes the exit code 1: a check expected to hold does not.
@@ -38,6 +39,20 @@ pub struct Common {
     /// The pipeline file.
     #[arg(long, default_value = "pipeline.toml")]
     pipeline: PathBuf,
+    /// A store of archived results (`rbcflow archive`; the repository's is `results`):
+    /// the profile's entries the cache lacks are copied from it into the cache first.
+    #[arg(long)]
+    store: Option<PathBuf>,
+}
+
+/// `rbcflow archive`.
+#[derive(clap::Args, Debug)]
+pub struct ArchiveArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The store to copy the cache's entries into (created if missing).
+    #[arg(long)]
+    to: PathBuf,
 }
 
 /// `rbcflow run` and `rbcflow figures`.
@@ -128,7 +143,49 @@ fn setup(
         cache: Cache::locate(c.cache.clone()),
         figures,
     };
+    if let Some(dir) = &c.store {
+        if !dir.is_dir() {
+            return Err(format!("--store {}: not a directory", dir.display()).into());
+        }
+        let store = Store::new(dir);
+        let mut tally = Tally::default();
+        for (_, cases) in pipeline::resolve(&p, &o)? {
+            for case in &cases {
+                tally.add(&store.import(&o.cache, case)?);
+            }
+        }
+        eprintln!(
+            "store {} -> cache {}: {}",
+            dir.display(),
+            o.cache.root.display(),
+            tally.summary()
+        );
+    }
     Ok((p, o))
+}
+
+/// `rbcflow archive`: copies the profile's cache entries (complete, and partial with
+/// their checkpoints) into a store ([`rbcflow::pipeline::store`]).
+pub fn archive(a: ArchiveArgs) -> Result {
+    let (p, o) = setup(&a.common, 1, false, None)?;
+    let store = Store::new(&a.to);
+    let mut tally = Tally::default();
+    for (_, cases) in pipeline::resolve(&p, &o)? {
+        for case in &cases {
+            let t = store.export(&o.cache, case)?;
+            if matches!(t, Transfer::Complete(_) | Transfer::Partial(_)) {
+                eprintln!("{}: {:?}", case.id(), t);
+            }
+            tally.add(&t);
+        }
+    }
+    println!(
+        "cache {} -> store {}: {}",
+        o.cache.root.display(),
+        a.to.display(),
+        tally.summary()
+    );
+    Ok(())
 }
 
 fn summarise(o: &Options, out: &Outcome, report: bool) -> Result {

@@ -89,7 +89,7 @@ pub struct Cache {
     pub root: PathBuf,
 }
 
-const MANIFEST: &str = "complete.json";
+pub(super) const MANIFEST: &str = "complete.json";
 
 fn hash_file(path: &Path) -> std::io::Result<(u64, String)> {
     let bytes = std::fs::read(path)?;
@@ -190,6 +190,21 @@ impl Cache {
             }
         }
         Status::Complete(m)
+    }
+
+    /// Runs `f` under the lock of `case`'s entry (created if needed); `None` when another
+    /// process holds the lock (it is computing the case).
+    pub(super) fn with_entry_lock<T>(
+        &self,
+        case: &CaseDef,
+        f: &mut dyn FnMut(&Cache) -> Result<T, CacheError>,
+    ) -> Result<Option<T>, CacheError> {
+        let dir = self.entry(case);
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        let Some(_lock) = Lock::acquire(&dir.join(LOCK), false)? else {
+            return Ok(None);
+        };
+        f(self).map(Some)
     }
 
     /// Deletes what the entry of `case` holds but its lock file (which stays: another

@@ -26,8 +26,12 @@ use crate::scene::{Resolved, Scene};
 
 /// Bumped whenever a change of the code changes results (cache entries of another version
 /// are not used). History: 1, the first pipeline; 2, the sliding velocity and the vesicle
-/// mesh motion projected onto the discrete tangential fields (the bilayer keeps its area).
-pub const PHYSICS_VERSION: &str = "2";
+/// mesh motion projected onto the discrete tangential fields (the bilayer keeps its area);
+/// 3, the volume-mode deflation on for lambda < 1, GMRES for the velocity solve of the
+/// capsule and capsule-capsule, and `W` reused within a relative 1e-9 of its step size
+/// (all three waiting for a full recompute, which the loss of the cache of version 2
+/// forced; docs/design.md "Physics version 3").
+pub const PHYSICS_VERSION: &str = "3";
 
 /// A case ready to run.
 #[derive(Clone, Debug, Serialize)]

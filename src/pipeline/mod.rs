@@ -30,6 +30,7 @@ pub mod shape_quantities;
 pub mod shear_quantities;
 pub mod slurm;
 pub mod snapshots;
+pub mod store;
 pub mod tradeoff;
 pub mod units;
 

@@ -168,7 +168,7 @@ mod tests {
             "the example must overflow"
         );
         let f = fitted_size(long, 736, text::TITLE);
-        assert!(f < text::TITLE && f >= MIN_TITLE);
+        assert!((MIN_TITLE..text::TITLE).contains(&f));
         assert!(text_width(long, f) <= 736);
         // Half a pixel larger would not fit: the largest size that does.
         assert!(f == text::TITLE || text_width(long, f + 0.5) > 736);

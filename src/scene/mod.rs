@@ -329,12 +329,12 @@ impl OutputSection {
 /// | `stokes_singular_depth` | 4 | 0..=12 | [`StokesQuadParams`]`.singular_depth` |
 /// | `stokes_singular_degree` | 6 | 1..=40 | [`StokesQuadParams`]`.singular_degree` |
 /// | `stokes_duffy_order` | 6 | 1..=20 | [`StokesQuadParams`]`.duffy_order` |
-/// | `solve` | "lu" | "lu", "gmres" | [`StokesParams`]`.solve` |
+/// | `solve` | "gmres" (capsule, capsule-capsule), "lu" (vesicle, vesicle-capsule): [`default_solve`] | "lu", "gmres" | [`StokesParams`]`.solve` |
 /// | `stokes_tolerance` | 1e-10 (gmres only) | 0 < value <= 0.1 | [`SolveMethod::Gmres`]`.rel_tol` |
 /// | `stokes_max_iterations` | 1000 (gmres only) | 1..=1000000 | [`SolveMethod::Gmres`]`.max_iterations` |
 /// | `tension_tolerance` | 1e-10 | 0 < value <= 0.1 | [`TensionParams`]`.gmres.rel_tol` |
 /// | `tension_max_iterations` | 4000 | 1..=1000000 | [`TensionParams`]`.gmres.max_iterations` |
-/// | `stokes_volume_deflation` | false | true, false | [`StokesParams`]`.deflate_volume` |
+/// | `stokes_volume_deflation` | true (applied for lambda < 1) | true, false | [`StokesParams`]`.deflate_volume` |
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NumericsSection {
@@ -884,7 +884,7 @@ impl Scene {
         if !(0..=3).contains(&refine) {
             return Err(out_of_range("output.refine", refine, "0..=3"));
         }
-        let numerics = self.numerics.resolve()?;
+        let numerics = self.numerics.resolve(model.kind)?;
         model.validate()?;
         Ok(Resolved {
             shape,
@@ -902,9 +902,10 @@ impl Scene {
 }
 
 impl NumericsSection {
-    /// The numerics with every default filled in and every value checked (keys
-    /// `numerics.*`, table in [`NumericsSection`]).
-    pub fn resolve(&self) -> Result<Numerics, SceneError> {
+    /// The numerics of a `kind` model with every default filled in and every value checked
+    /// (keys `numerics.*`, table in [`NumericsSection`]). The velocity solve's default
+    /// depends on the model ([`default_solve`]).
+    pub fn resolve(&self, kind: ModelKind) -> Result<Numerics, SceneError> {
         let n = self;
         let key = |k: &str| format!("numerics.{k}");
         let degree = |k: &str, v: Option<i64>, dflt: usize| {
@@ -981,8 +982,8 @@ impl NumericsSection {
             )?,
             ..q
         };
-        let solve = match n.solve {
-            Some(SolveName::Gmres) => {
+        let solve = match n.solve.unwrap_or(default_solve(kind)) {
+            SolveName::Gmres => {
                 let g = STOKES_GMRES;
                 SolveMethod::Gmres {
                     rel_tol: tolerance("stokes_tolerance", n.stokes_tolerance, g.rel_tol)?,
@@ -996,7 +997,7 @@ impl NumericsSection {
                     )?,
                 }
             }
-            Some(SolveName::Lu) | None => {
+            SolveName::Lu => {
                 let given = [
                     (
                         "stokes_tolerance",
@@ -1011,11 +1012,14 @@ impl NumericsSection {
                     if let Some(v) = v {
                         return Err(SceneError::Inconsistent {
                             key: key(k),
-                            message: format!("= {v} applies to solve = \"gmres\" only"),
+                            message: format!(
+                                "= {v} applies to solve = \"gmres\" only (a {} solves by \"lu\" unless numerics.solve says otherwise)",
+                                kind.name()
+                            ),
                         });
                     }
                 }
-                d.stokes.solve
+                SolveMethod::Lu
             }
         };
         let t = d.tension;
@@ -1038,13 +1042,38 @@ impl NumericsSection {
             stokes: StokesParams {
                 quadrature,
                 solve,
-                deflate_volume: n.stokes_volume_deflation.unwrap_or(d.stokes.deflate_volume),
+                deflate_volume: n
+                    .stokes_volume_deflation
+                    .unwrap_or(DEFAULT_VOLUME_DEFLATION),
             },
             tension,
             measures,
         })
     }
 }
+
+/// The velocity solve of a scene without `numerics.solve`: GMRES for the models whose
+/// bilayer has no tension unknown (capsule, capsule-capsule: one right-hand side per
+/// geometry), LU for the vesicle and the vesicle-capsule (their tension solve applies the
+/// mobility ~100 times per geometry, and the LU is then paid once). Measured at level 3,
+/// the transition point, 2 threads (docs/design.md, "GMRES against LU"): GMRES -12 % of
+/// the wall time for the capsule and -9 % for the capsule-capsule, +42 % for the
+/// vesicle-capsule; the runs agree to 1.6e-12 in volume drift and to 10 digits in every
+/// column but the ill-conditioned inclination of a nearly axisymmetric shape (6.6e-5).
+/// Default since `PHYSICS_VERSION` 3.
+pub fn default_solve(kind: ModelKind) -> SolveName {
+    if kind.incompressible_bilayer() {
+        SolveName::Lu
+    } else {
+        SolveName::Gmres
+    }
+}
+
+/// The volume-mode deflation without `numerics.stokes_volume_deflation`: on (applied for
+/// lambda < 1 only, [`Model`](crate::model::Model)'s Stokes operator). It turns the
+/// `1/lambda` amplification of the quadrature's flux error into `2/(1 + lambda)`
+/// (docs/design.md, "Volume-mode deflation"); default since `PHYSICS_VERSION` 3.
+pub const DEFAULT_VOLUME_DEFLATION: bool = true;
 
 /// GMRES of the velocity solve with `solve = "gmres"` when its keys are not given (those of
 /// `rbcflow bench stokes`): relative residual 1e-10, restart 100, at most 1000 iterations.

@@ -275,16 +275,22 @@ fn every_numerics_key_rejects_nan_negative_and_out_of_range_values() {
             );
         }
     }
-    // The GMRES keys of the velocity solve apply to solve = "gmres" only.
+    // The GMRES keys of the velocity solve apply to solve = "gmres" only: refused for a
+    // vesicle (LU by default) and with an explicit LU, accepted for a capsule (GMRES).
+    let vesicle = set(BASE, "model.kind", toml::Value::String("vesicle".into()));
+    let capsule_lu = set(BASE, "numerics.solve", toml::Value::String("lu".into()));
     for (k, v) in [
         ("stokes_tolerance", toml::Value::Float(1e-8)),
         ("stokes_max_iterations", toml::Value::Integer(10)),
     ] {
-        let e = error(&set(BASE, &format!("numerics.{k}"), v));
-        assert!(
-            e.contains(&format!("numerics.{k}")) && e.contains("solve = \"gmres\" only"),
-            "{e}"
-        );
+        for text in [&vesicle, &capsule_lu] {
+            let e = error(&set(text, &format!("numerics.{k}"), v.clone()));
+            assert!(
+                e.contains(&format!("numerics.{k}")) && e.contains("solve = \"gmres\" only"),
+                "{e}"
+            );
+        }
+        resolved(&set(BASE, &format!("numerics.{k}"), v));
     }
     // Unknown numerics keys are refused.
     let e = error(&set(
@@ -300,7 +306,8 @@ fn every_numerics_key_rejects_nan_negative_and_out_of_range_values() {
 
 /// Without `[numerics]` (or with an empty one) the resolved numerics are the hard-coded
 /// defaults of the parameter types, which are those the code used before the section
-/// existed (the literals pin them).
+/// existed (the literals pin them), but for the two defaults of `PHYSICS_VERSION` 3: the
+/// velocity solve by model and the volume deflation.
 #[test]
 fn numerics_defaults_are_the_hard_coded_defaults() {
     let r = resolved(BASE);
@@ -308,10 +315,11 @@ fn numerics_defaults_are_the_hard_coded_defaults() {
     assert_eq!(r, empty);
     let n = r.numerics;
     assert_eq!(n.membrane, MechanicsParams::default());
-    assert_eq!(n.stokes, StokesParams::default());
+    assert_eq!(n.stokes.quadrature, StokesParams::default().quadrature);
+    assert!(n.stokes.deflate_volume);
     assert_eq!(n.tension, TensionParams::default());
     assert_eq!(n.measures, QuadratureParams::default());
-    assert_eq!(n.model(), ModelNumerics::default());
+    assert_eq!(n.model().stokes, n.stokes);
     assert_eq!(
         n.membrane.quadrature,
         QuadratureParams {
@@ -339,7 +347,25 @@ fn numerics_defaults_are_the_hard_coded_defaults() {
         ),
         (5, 5, 2, 2.0, 4, 6, 6)
     );
-    assert_eq!(n.stokes.solve, SolveMethod::Lu);
+    // BASE is a capsule: GMRES; a vesicle and a vesicle-capsule: LU.
+    assert_eq!(
+        n.stokes.solve,
+        SolveMethod::Gmres {
+            rel_tol: 1e-10,
+            restart: 100,
+            max_iterations: 1000
+        }
+    );
+    for (kind, solve) in [
+        ("capsule", "gmres"),
+        ("capsule-capsule", "gmres"),
+        ("vesicle", "lu"),
+        ("vesicle-capsule", "lu"),
+    ] {
+        let text = set(BASE, "model.kind", toml::Value::String(kind.into()));
+        let given = resolved(&format!("{text}[numerics]\nsolve = \"{solve}\"\n"));
+        assert_eq!(resolved(&text).numerics, given.numerics, "{kind}");
+    }
     assert_eq!(
         n.tension.gmres,
         GmresParams {
@@ -361,7 +387,10 @@ stokes_near_factor = 2.0
 stokes_singular_depth = 4
 stokes_singular_degree = 6
 stokes_duffy_order = 6
-solve = "lu"
+solve = "gmres"
+stokes_tolerance = 1e-10
+stokes_max_iterations = 1000
+stokes_volume_deflation = true
 tension_tolerance = 1e-10
 tension_max_iterations = 4000
 "#;
@@ -470,7 +499,8 @@ fn shipped_scenes_parse_and_resolve() {
         let r = Scene::from_toml(&text)
             .and_then(|s| s.resolve())
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        assert_eq!(r.numerics, Numerics::default(), "{}", path.display());
+        let defaults = NumericsSection::default().resolve(r.model.kind).unwrap();
+        assert_eq!(r.numerics, defaults, "{}", path.display());
     }
 }
 

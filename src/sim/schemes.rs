@@ -165,6 +165,13 @@ pub(super) fn bs32_attempt<S: System>(
 /// `gamma = 1 + 1/sqrt(2)`: ROS2 is L-stable with this value.
 const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
 
+/// The relative change of `h` within which the factorised `W` of the previous attempt is
+/// reused. `W(h0) = I - gamma h J'` with `J' = (h0/h) J`, and the scheme is of order 2 for
+/// any `J'`, so the reuse keeps the order; it catches the steps that are nominally equal
+/// but differ in the last bits (a step that lands on an output time is `t_out - t`).
+/// Since `PHYSICS_VERSION` 3 (before: bit-for-bit equal `h` only).
+const W_REUSE_REL: f64 = 1e-9;
+
 /// ROS2 (Verwer, Spee, Blom & Hundsdorfer 1999), a Rosenbrock-W method:
 ///
 /// ```text
@@ -179,8 +186,9 @@ const GAMMA: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
 /// the `J` terms cancel in `y_{n+1} = y_n + h F + h^2/2 F'F + O(h^3)`). With the exact
 /// Jacobian the stability function is L-stable, so a step is bound by accuracy only.
 /// `J` is [`System::linearize`], refreshed every `every` accepted steps and after a rejected
-/// step taken with an older `J`; `W` is factorised for every attempted step size and kept
-/// while neither `h` nor `J` changes (a run at its step cap factorises once per `J`). The
+/// step taken with an older `J`; `W` is factorised for an attempted step size and kept
+/// while `J` is unchanged and `h` within a relative [`W_REUSE_REL`] of the size it was
+/// factorised for (a run at its step cap factorises once per `J`). The
 /// evaluation at an accepted `y_{n+1}` keeps what the linearisation can reuse when `J` is
 /// due at the next step (for the membrane model its Stokes operator,
 /// [`crate::model::Model::linearize_with`]); every evaluation of the step is given `J` as a
@@ -245,7 +253,7 @@ impl<J: Jacobian> Ros2<J> {
             ev.release();
         }
         let lin = self.lin.as_ref().expect("set above");
-        if !matches!(&self.factor, Some((h0, _)) if *h0 == h) {
+        if !matches!(&self.factor, Some((h0, _)) if (h - *h0).abs() <= W_REUSE_REL * *h0) {
             self.factor = Some((h, lin.factor(GAMMA * h)));
             stats.factorizations += 1;
         }

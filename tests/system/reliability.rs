@@ -407,3 +407,177 @@ every = 0.05
         println!("1 and 2 threads: files differ within 1e-9");
     }
 }
+
+/// The files of the entries of the store `dir/store` (relative paths, sorted).
+fn store_files(dir: &Path, store: &str) -> Vec<String> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.push(p.strip_prefix(root).unwrap().display().to_string());
+            }
+        }
+    }
+    let mut v = Vec::new();
+    walk(&dir.join(store), &dir.join(store), &mut v);
+    v.sort();
+    v
+}
+
+/// A machine that is replaced takes its cache with it; an archived store brings the
+/// results back: `archive` copies complete entries without their checkpoints and display
+/// copies, `check --store` on an empty cache gives the same checks without computing
+/// anything, a partial entry archived mid-run resumes on the new cache from its
+/// checkpoint to an uninterrupted run's end, and a store entry that does not verify is
+/// not used.
+#[test]
+fn an_archived_store_brings_the_results_to_a_new_cache() {
+    let env = Env::with_text("store", &tiny_with(false, END));
+    let run = spawn(&env.dir, &["run", "--figures", "fig-a"], "old")
+        .wait_with_output()
+        .unwrap();
+    assert!(run.status.success(), "{}", text(&run));
+    let archived = spawn(&env.dir, &["archive", "--to", "store"], "old")
+        .wait_with_output()
+        .unwrap();
+    assert!(archived.status.success(), "{}", text(&archived));
+    assert!(
+        String::from_utf8_lossy(&archived.stdout).contains("2 complete and 0 partial"),
+        "{}",
+        text(&archived)
+    );
+    let files = store_files(&env.dir, "store");
+    assert_eq!(
+        files
+            .iter()
+            .filter(|f| f.ends_with("complete.json"))
+            .count(),
+        2
+    );
+    assert!(
+        files
+            .iter()
+            .all(|f| !f.ends_with("checkpoint.json") && !f.ends_with(".vtu")),
+        "{files:?}"
+    );
+    // Archiving again copies nothing.
+    let again = spawn(&env.dir, &["archive", "--to", "store"], "old")
+        .wait_with_output()
+        .unwrap();
+    assert!(
+        String::from_utf8_lossy(&again.stdout)
+            .contains("0 complete and 0 partial entries (0.0 MB) copied, 2 already there"),
+        "{}",
+        text(&again)
+    );
+    let check = spawn(
+        &env.dir,
+        &["run", "--store", "store", "--figures", "fig-b"],
+        "new",
+    )
+    .wait_with_output()
+    .unwrap();
+    assert!(check.status.success(), "{}", text(&check));
+    let err = String::from_utf8_lossy(&check.stderr);
+    assert!(err.contains("2 complete and 0 partial"), "{}", text(&check));
+    assert!(
+        !err.contains("computing"),
+        "a case was recomputed: {}",
+        text(&check)
+    );
+    let checks = |d: &str| std::fs::read_to_string(env.dir.join(d).join("checks.json")).unwrap();
+    assert_eq!(checks("fig-a"), checks("fig-b"));
+
+    // A case archived in its middle resumes from the store's checkpoint elsewhere.
+    let whole = last_row_of(&env.dir, "old", "tiny/a");
+    let mut child = spawn(&env.dir, &["case", "tiny/a"], "mid");
+    wait_for_checkpoint(&mut child, &env.dir, "mid", 0.3 * END);
+    signal(&child, "KILL");
+    child.wait().unwrap();
+    let part = spawn(
+        &env.dir,
+        &["archive", "--to", "store-mid", "--study", "tiny"],
+        "mid",
+    )
+    .wait_with_output()
+    .unwrap();
+    assert!(
+        String::from_utf8_lossy(&part.stdout).contains("0 complete and 1 partial"),
+        "{}",
+        text(&part)
+    );
+    let resumed = spawn(
+        &env.dir,
+        &["case", "tiny/a", "--store", "store-mid"],
+        "fresh",
+    )
+    .wait_with_output()
+    .unwrap();
+    assert!(resumed.status.success(), "{}", text(&resumed));
+    assert!(
+        String::from_utf8_lossy(&resumed.stderr).contains("resuming from its checkpoint"),
+        "{}",
+        text(&resumed)
+    );
+    let row = last_row(&env.dir, "fresh");
+    for (k, (a, b)) in row.iter().zip(&whole).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-3 * (1.0 + b.abs()),
+            "column {k}: resumed from the store {a} vs uninterrupted {b}"
+        );
+    }
+
+    // A store entry whose file does not match its manifest is not used: recomputed.
+    let ts = files
+        .iter()
+        .find(|f| f.ends_with("timeseries.csv"))
+        .unwrap();
+    let p = env.dir.join("store").join(ts);
+    let mut t = std::fs::read_to_string(&p).unwrap();
+    t.push_str("garbage\n");
+    std::fs::write(&p, t).unwrap();
+    let r = spawn(
+        &env.dir,
+        &["run", "--store", "store", "--figures", "fig-c"],
+        "third",
+    )
+    .wait_with_output()
+    .unwrap();
+    assert!(r.status.success(), "{}", text(&r));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("store entry not used")
+            && err.contains("1 complete and 0 partial")
+            && err.contains("computing 1 case(s)"),
+        "{}",
+        text(&r)
+    );
+    assert_eq!(checks("fig-a"), checks("fig-c"));
+}
+
+/// The last row of the time series of `case`'s entry in `cache` (several entries).
+fn last_row_of(dir: &Path, cache: &str, case: &str) -> Vec<f64> {
+    for e in std::fs::read_dir(dir.join(cache).join("cases")).unwrap() {
+        let p = e.unwrap().path();
+        let record = std::fs::read_to_string(p.join("case.json")).unwrap_or_default();
+        let v: serde_json::Value = serde_json::from_str(&record).unwrap_or_default();
+        if v["study"]
+            .as_str()
+            .zip(v["name"].as_str())
+            .map(|(s, n)| format!("{s}/{n}"))
+            == Some(case.into())
+        {
+            let t = std::fs::read_to_string(p.join("run/timeseries.csv")).unwrap();
+            return t
+                .lines()
+                .last()
+                .unwrap()
+                .split(',')
+                .map(|v| v.parse().unwrap())
+                .collect();
+        }
+    }
+    panic!("{case} not in {cache}");
+}
