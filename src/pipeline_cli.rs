@@ -173,8 +173,14 @@ pub fn archive(a: ArchiveArgs) -> Result {
     for (_, cases) in pipeline::resolve(&p, &o)? {
         for case in &cases {
             let t = store.export(&o.cache, case)?;
-            if matches!(t, Transfer::Complete(_) | Transfer::Partial(_)) {
-                eprintln!("{}: {:?}", case.id(), t);
+            match t {
+                Transfer::Complete(b) => {
+                    eprintln!("{}: complete, {:.1} kB", case.id(), b as f64 / 1e3)
+                }
+                Transfer::Partial(b) => {
+                    eprintln!("{}: partial, {:.1} kB", case.id(), b as f64 / 1e3)
+                }
+                Transfer::Unchanged | Transfer::Nothing => {}
             }
             tally.add(&t);
         }

@@ -76,7 +76,8 @@ pub enum CacheError {
     },
 }
 
-fn io(path: &Path) -> impl Fn(std::io::Error) -> CacheError + '_ {
+/// The error of an I/O failure on `path`.
+pub(super) fn io(path: &Path) -> impl Fn(std::io::Error) -> CacheError + '_ {
     move |e| CacheError::Io {
         path: path.display().to_string(),
         message: e.to_string(),

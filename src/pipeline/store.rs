@@ -28,7 +28,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::cache::{Cache, CacheError, FileEntry, Manifest, Status, MANIFEST};
+use super::cache::{io, write_atomic, Cache, CacheError, FileEntry, Manifest, Status, MANIFEST};
 use super::case::CaseDef;
 
 /// A directory of archived cache entries (module documentation).
@@ -50,13 +50,6 @@ pub enum Transfer {
     Nothing,
 }
 
-fn io(path: &Path) -> impl Fn(std::io::Error) -> CacheError + '_ {
-    move |e| CacheError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
-
 /// Whether `name` (a file of `run/`) goes into the store for an entry that is `complete`.
 fn kept(name: &str, complete: bool) -> bool {
     let display_copy = name.ends_with(".vtu");
@@ -69,7 +62,7 @@ fn kept(name: &str, complete: bool) -> bool {
 fn copy(from: &Path, to: &Path, name: &str) -> Result<u64, CacheError> {
     let src = from.join(name);
     let bytes = std::fs::read(&src).map_err(io(&src))?;
-    super::cache::write_atomic(&to.join(name), &bytes)?;
+    write_atomic(&to.join(name), &bytes)?;
     Ok(bytes.len() as u64)
 }
 
@@ -111,7 +104,7 @@ fn copy_entry(
     }
     if let Some(m) = manifest {
         let text = serde_json::to_vec_pretty(m).expect("a manifest serialises");
-        super::cache::write_atomic(&to.join(MANIFEST), &text)?;
+        write_atomic(&to.join(MANIFEST), &text)?;
     }
     Ok(bytes)
 }
