@@ -89,7 +89,7 @@ pub fn write(
     );
     let _ = writeln!(
         s,
-        "Puthumana et al., JFM 979 A44 (2024), reproduced by `rbcflow run --profile {}` from `{}` (physics version {}). {}\n",
+        "Puthumana et al., JFM 979 A44 (2024), reproduced by `rbcflow run --profile {}` from `{}` (physics version {}; a section kept from an earlier report names its own version, and one that names none is of version 2). {}\n",
         o.profile,
         p.path.file_name().map(|f| f.to_string_lossy().to_string()).unwrap_or_default(),
         super::case::PHYSICS_VERSION,
@@ -135,6 +135,12 @@ pub fn write(
                 d.formulas
             );
         }
+        // A report merged from selective reruns can hold sections of different versions.
+        let _ = writeln!(
+            s,
+            "Physics version {} (the version of the runs of this section).\n",
+            super::case::PHYSICS_VERSION
+        );
         if let Some(c) = study.conclusions.get(&o.profile) {
             let _ = writeln!(
                 s,
