@@ -22,8 +22,9 @@
 //! A partial entry (a case stopped before its end) keeps its checkpoint and no manifest:
 //! imported, it resumes from where it stopped. The checkpoint is copied first, so the
 //! other outputs copied after it are at least as far along (resuming cuts them back to the
-//! checkpoint's time). Import never overwrites an entry of the cache that is complete, and
-//! never a partial one that has its own checkpoint (that one is this machine's, and newer).
+//! checkpoint's time). Import never overwrites an entry of the cache that is complete; a
+//! partial one with its own checkpoint (this machine's, and newer than a stored partial)
+//! is replaced by a complete stored entry only.
 //! Both directions take the cache entry's lock.
 
 use std::path::{Path, PathBuf};
@@ -188,11 +189,11 @@ impl Store {
             let to = cache.entry(case);
             match (cache.status(case), &stored) {
                 (Status::Complete(_), _) => Ok(Transfer::Unchanged),
-                (Status::Partial { checkpoint: true }, _) => Ok(Transfer::Unchanged),
                 (_, Status::Complete(m)) => {
                     let bytes = copy_entry(&from, &to, &|n| kept(n, true), Some(m))?;
                     Ok(Transfer::Complete(bytes))
                 }
+                (Status::Partial { checkpoint: true }, _) => Ok(Transfer::Unchanged),
                 (_, _) if partial => {
                     let bytes = copy_entry(&from, &to, &|n| kept(n, false), None)?;
                     Ok(Transfer::Partial(bytes))

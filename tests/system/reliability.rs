@@ -430,8 +430,8 @@ fn store_files(dir: &Path, store: &str) -> Vec<String> {
 /// results back: `archive` copies complete entries without their checkpoints and display
 /// copies, `check --store` on an empty cache gives the same checks without computing
 /// anything, a partial entry archived mid-run resumes on the new cache from its
-/// checkpoint to an uninterrupted run's end, and a store entry that does not verify is
-/// not used.
+/// checkpoint to an uninterrupted run's end, a complete stored entry replaces a partial
+/// one of the cache, and a store entry that does not verify is not used.
 #[test]
 fn an_archived_store_brings_the_results_to_a_new_cache() {
     let env = Env::with_text("store", &tiny_with(false, END));
@@ -528,6 +528,22 @@ fn an_archived_store_brings_the_results_to_a_new_cache() {
             "column {k}: resumed from the store {a} vs uninterrupted {b}"
         );
     }
+
+    // A complete stored entry replaces a partial one of the cache (the killed tiny/a).
+    let over = spawn(
+        &env.dir,
+        &["check", "--store", "store", "--figures", "fig-d"],
+        "mid",
+    )
+    .wait_with_output()
+    .unwrap();
+    assert!(over.status.success(), "{}", text(&over));
+    assert!(
+        String::from_utf8_lossy(&over.stderr).contains("2 complete and 0 partial"),
+        "{}",
+        text(&over)
+    );
+    assert_eq!(checks("fig-a"), checks("fig-d"));
 
     // A store entry whose file does not match its manifest is not used: recomputed.
     let ts = files
