@@ -56,8 +56,12 @@ fn wait_for_checkpoint(child: &mut Child, dir: &Path, cache: &str, t: f64) -> f6
 
 /// The last row of the time series of the only entry of `cache`.
 fn last_row(dir: &Path, cache: &str) -> Vec<f64> {
-    let p = run_dir(dir, cache).unwrap().join("timeseries.csv");
-    let t = std::fs::read_to_string(p).unwrap();
+    last_csv_row(&run_dir(dir, cache).unwrap().join("timeseries.csv"))
+}
+
+/// The last row of the CSV file `path`, as numbers.
+fn last_csv_row(path: &Path) -> Vec<f64> {
+    let t = std::fs::read_to_string(path).unwrap();
     t.lines()
         .last()
         .unwrap()
@@ -585,14 +589,7 @@ fn last_row_of(dir: &Path, cache: &str, case: &str) -> Vec<f64> {
             .map(|(s, n)| format!("{s}/{n}"))
             == Some(case.into())
         {
-            let t = std::fs::read_to_string(p.join("run/timeseries.csv")).unwrap();
-            return t
-                .lines()
-                .last()
-                .unwrap()
-                .split(',')
-                .map(|v| v.parse().unwrap())
-                .collect();
+            return last_csv_row(&p.join("run/timeseries.csv"));
         }
     }
     panic!("{case} not in {cache}");
