@@ -412,6 +412,13 @@ every = 0.05
     }
 }
 
+/// Runs `rbcflow ARGS` on `cache` to its end and asserts that it succeeded.
+fn succeeded(dir: &Path, args: &[&str], cache: &str) -> std::process::Output {
+    let out = spawn(dir, args, cache).wait_with_output().unwrap();
+    assert!(out.status.success(), "{args:?}: {}", text(&out));
+    out
+}
+
 /// The files of the entries of the store `dir/store` (relative paths, sorted).
 fn store_files(dir: &Path, store: &str) -> Vec<String> {
     fn walk(root: &Path, d: &Path, out: &mut Vec<String>) {
@@ -439,14 +446,8 @@ fn store_files(dir: &Path, store: &str) -> Vec<String> {
 #[test]
 fn an_archived_store_brings_the_results_to_a_new_cache() {
     let env = Env::with_text("store", &tiny_with(false, END));
-    let run = spawn(&env.dir, &["run", "--figures", "fig-a"], "old")
-        .wait_with_output()
-        .unwrap();
-    assert!(run.status.success(), "{}", text(&run));
-    let archived = spawn(&env.dir, &["archive", "--to", "store"], "old")
-        .wait_with_output()
-        .unwrap();
-    assert!(archived.status.success(), "{}", text(&archived));
+    let run = succeeded(&env.dir, &["run", "--figures", "fig-a"], "old");
+    let archived = succeeded(&env.dir, &["archive", "--to", "store"], "old");
     assert!(
         String::from_utf8_lossy(&archived.stdout).contains("2 complete and 0 partial"),
         "{}",
@@ -476,14 +477,11 @@ fn an_archived_store_brings_the_results_to_a_new_cache() {
         "{}",
         text(&again)
     );
-    let check = spawn(
+    let check = succeeded(
         &env.dir,
         &["run", "--store", "store", "--figures", "fig-b"],
         "new",
-    )
-    .wait_with_output()
-    .unwrap();
-    assert!(check.status.success(), "{}", text(&check));
+    );
     let err = String::from_utf8_lossy(&check.stderr);
     assert!(err.contains("2 complete and 0 partial"), "{}", text(&check));
     assert!(
@@ -512,14 +510,11 @@ fn an_archived_store_brings_the_results_to_a_new_cache() {
         "{}",
         text(&part)
     );
-    let resumed = spawn(
+    let resumed = succeeded(
         &env.dir,
         &["case", "tiny/a", "--store", "store-mid"],
         "fresh",
-    )
-    .wait_with_output()
-    .unwrap();
-    assert!(resumed.status.success(), "{}", text(&resumed));
+    );
     assert!(
         String::from_utf8_lossy(&resumed.stderr).contains("resuming from its checkpoint"),
         "{}",
@@ -534,14 +529,11 @@ fn an_archived_store_brings_the_results_to_a_new_cache() {
     }
 
     // A complete stored entry replaces a partial one of the cache (the killed tiny/a).
-    let over = spawn(
+    let over = succeeded(
         &env.dir,
         &["check", "--store", "store", "--figures", "fig-d"],
         "mid",
-    )
-    .wait_with_output()
-    .unwrap();
-    assert!(over.status.success(), "{}", text(&over));
+    );
     assert!(
         String::from_utf8_lossy(&over.stderr).contains("2 complete and 0 partial"),
         "{}",
@@ -558,14 +550,11 @@ fn an_archived_store_brings_the_results_to_a_new_cache() {
     let mut t = std::fs::read_to_string(&p).unwrap();
     t.push_str("garbage\n");
     std::fs::write(&p, t).unwrap();
-    let r = spawn(
+    let r = succeeded(
         &env.dir,
         &["run", "--store", "store", "--figures", "fig-c"],
         "third",
-    )
-    .wait_with_output()
-    .unwrap();
-    assert!(r.status.success(), "{}", text(&r));
+    );
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(
         err.contains("store entry not used")
