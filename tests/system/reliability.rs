@@ -446,7 +446,7 @@ fn store_files(dir: &Path, store: &str) -> Vec<String> {
 #[test]
 fn an_archived_store_brings_the_results_to_a_new_cache() {
     let env = Env::with_text("store", &tiny_with(false, END));
-    let run = succeeded(&env.dir, &["run", "--figures", "fig-a"], "old");
+    succeeded(&env.dir, &["run", "--figures", "fig-a"], "old");
     let archived = succeeded(&env.dir, &["archive", "--to", "store"], "old");
     assert!(
         String::from_utf8_lossy(&archived.stdout).contains("2 complete and 0 partial"),
