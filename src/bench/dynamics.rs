@@ -15,10 +15,10 @@
 //! by `J(y0)`; median of `repeats`), `evaluation_plain_s` (at `y0`, no hints: the explicit
 //! scheme's evaluation), `stokes_assembly_s` (one `StokesSolver::operator`),
 //! `step_s_estimate` (3 plain evaluations), `linearize_s` ([`Model::linearize_with`] the
-//! operator kept by the evaluation at `y0`), `factor_s` (LU of `W`),
-//! `implicit_step_s_estimate` (2 evaluations + 1 factorisation + `linearize_s / 4`),
-//! `tension_iterations` and `tension_mobility_calls` (incompressible bilayers, at `y1`,
-//! preconditioned), `tension_iterations_plain` (at `y0`, unpreconditioned),
+//! operator and the bilayer velocity of the evaluation at `y0`, as a run passes them),
+//! `factor_s` (LU of `W`), `implicit_step_s_estimate` (2 evaluations + 1 factorisation +
+//! `linearize_s / 4`), `tension_iterations` and `tension_mobility_calls` (incompressible
+//! bilayers, at `y1`, preconditioned), `tension_iterations_plain` (at `y0`, unpreconditioned),
 //! `markers_step_s` (advancing the three bilayer markers of a scene run by one step of
 //! 0.1 t* on this state, [`crate::observe::tracer::LayerMarkers`], median of 20),
 //! `peak_mem_mb` (peak resident memory of the process so far), `repeats`.
@@ -74,7 +74,7 @@ pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
             };
             let op = model.evaluate_with(&state, keep)?.take_operator();
             let (lin_s, lin) = median_time(repeats, || {
-                model.linearize_with(&state, None, op.as_deref())
+                model.linearize_with(&state, Some(&ev.bilayer_velocity), op.as_deref())
             });
             drop(op);
             let lin = lin?;

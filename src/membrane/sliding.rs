@@ -341,13 +341,14 @@ impl Sliding {
     /// (dC p)_k     = int N_k p . dA dxi               (n x 3n, for a field p)
     /// ```
     ///
-    /// Returns `alpha dM l + beta dC^T mu` (with `extra` added, if given) and `dC p`.
+    /// Returns `alpha dM l + beta dC^T mu + sum_i s_i X_i` (`extra` = the `(s_i, X_i)`) and
+    /// `dC p`.
     fn variations(
         &self,
         (alpha, l): (f64, &[Point]),
         (beta, mu): (f64, &[f64]),
         p: &[Point],
-        extra: Option<&CsrMatrix>,
+        extra: &[(f64, &CsrMatrix)],
     ) -> Result<(CsrMatrix, CsrMatrix), MembraneError> {
         type Triplets = Vec<(usize, usize, f64)>;
         let n = self.quad.n_control();
@@ -418,9 +419,9 @@ impl Sliding {
             big.extend(b);
             small.extend(s);
         }
-        if let Some(x) = extra {
+        for (scale, x) in extra {
             for r in 0..x.nrows() {
-                big.extend(x.row(r).map(|(c, v)| (r, c, v)));
+                big.extend(x.row(r).map(|(c, v)| (r, c, scale * v)));
             }
         }
         Ok((
@@ -457,7 +458,7 @@ impl Sliding {
                 (1.0, l),
                 (0.0, &vec![0.0; n]),
                 &vec![Point::zeros(); n],
-                None,
+                &[],
             )?
             .0)
     }
@@ -482,6 +483,32 @@ impl Sliding {
     /// `mu_z = S^-1 C M^-1 g`, `H_S = d^2 S_h/dX^2 = dg/dX`. Checked against central
     /// differences (`tests/physics/membrane.rs`).
     pub fn projection_derivative(&self, u: &[Point]) -> Result<Vec<f64>, MembraneError> {
+        self.tangential_linearization(u, None, &[])
+    }
+
+    /// `Pi Y + d(Pi u)/dX` (dense row-major `3n x 3n`) with `Y = y + (M^-1 (x) I_3) sum_i
+    /// s_i A_i` (`y` dense row-major `3n x 3n` if given, the `A_i` sparse `3n x 3n`): the
+    /// derivative of `Pi(X) r(X)` at `u = r` when `Y = dr/dX` (sliding, the vesicle's mesh
+    /// motion; `src/model/linearize.rs`). The same as [`Sliding::tangential_part_columns`]
+    /// of `Y` plus [`Sliding::projection_derivative`], folded so that one mass solve of
+    /// `3n` columns and one `3n`-column solve with `S` serve all of it. With `E = dp -
+    /// sigma dz` (notation of [`Sliding::projection_derivative`]), linear in the variations:
+    ///
+    /// ```text
+    /// E            = P_C M^-1 At - L S^-1 Bt,
+    /// At           = dM (l + sigma z) - dC^T (mu - sigma mu_z) - sigma H_S,
+    /// Bt           = dC (p - sigma z),
+    /// Q = P_C Y + E = X - L S^-1 (C X + Bt),     X = Y + M^-1 At,
+    /// Pi Y + d(Pi u) = Q - z (g^T Q + (p - sigma z)^T H_S) / g.z
+    /// ```
+    ///
+    /// (`sigma = 0`, no `z` terms, when the area step is skipped).
+    pub fn tangential_linearization(
+        &self,
+        u: &[Point],
+        y: Option<Vec<f64>>,
+        sparse: &[(f64, &CsrMatrix)],
+    ) -> Result<Vec<f64>, MembraneError> {
         self.quad.check_field("field", u)?;
         let n = self.quad.n_control();
         let w = 3 * n;
@@ -493,59 +520,76 @@ impl Sliding {
             .map(|c| Point::new(c[0], c[1], c[2]))
             .collect();
         let p: Vec<Point> = u.iter().zip(&l).map(|(a, b)| a - b).collect();
-        // dp = P_C M^-1 A - L S^-1 B, A = dM l - dC^T mu, B = dC p.
-        let dp_of = |a: &CsrMatrix, b: &CsrMatrix| -> Vec<f64> {
-            let mut y = self.mass_solve_columns(a);
-            self.project_weak_normal_columns(&mut y, w);
-            let bd: Vec<f64> = {
-                let mut dense = vec![0.0; n * w];
-                for r in 0..n {
-                    for (c, v) in b.row(r) {
-                        dense[r * w + c] += v;
-                    }
-                }
-                dense
-            };
-            let lb = self.lift_solved_columns(&bd, w);
-            y.par_iter_mut().zip(&lb).for_each(|(o, v)| *o -= v);
-            y
-        };
-        let (a, b) = self.variations((1.0, &l), (-1.0, &mu), &p, None)?;
-        let mut dp = dp_of(&a, &b);
-        let Some((z, gz)) = &self.area_mode else {
-            return Ok(dp);
-        };
-        // The area Hessian H_S (minus the Jacobian of the force of W = int 1 dS).
-        let ones = vec![1.0; n];
-        let tension = super::SurfaceTension::new(self.quad.clone(), &ones)?;
-        let hs_neg = super::force_jacobian(
-            &self.quad,
-            &[super::JacobianTerm::Local(&tension)],
-            &self.ctrl,
-        )?
-        .local;
-        let hs = hs_neg.with_values(hs_neg.values().iter().map(|v| -v).collect());
-        let y = self.mass.solve(&self.area_gradient);
-        let mu_z = d.s.solve(&self.apply_c(&y));
-        let (az, bz) = self.variations((-1.0, z), (-1.0, &mu_z), z, Some(&hs))?;
-        let dz = dp_of(&az, &bz);
-        let sigma = self.area_rate(&p) / gz;
-        let flat = |f: &[Point]| -> Vec<f64> { f.iter().flat_map(|q| [q.x, q.y, q.z]).collect() };
-        let hp = hs.mul_vec(&flat(&p));
-        let hz = hs.mul_vec(&flat(z));
-        let gdp = self.dot_columns(&self.area_gradient, &dp, w);
-        let gdz = self.dot_columns(&self.area_gradient, &dz, w);
-        let dsigma: Vec<f64> = (0..w)
-            .map(|j| (hp[j] + gdp[j] - sigma * (hz[j] + gdz[j])) / gz)
-            .collect();
-        dp.par_chunks_mut(w).enumerate().for_each(|(r, row)| {
-            let zr = z[r / 3][r % 3];
-            let dzr = &dz[r * w..(r + 1) * w];
-            for ((o, dzv), ds) in row.iter_mut().zip(dzr).zip(&dsigma) {
-                *o -= sigma * dzv + zr * ds;
+        // The area step: sigma, z, mu_z and H_S (the area Hessian, minus the Jacobian of
+        // the force of W = int 1 dS).
+        let area = match &self.area_mode {
+            None => None,
+            Some((z, gz)) => {
+                let ones = vec![1.0; n];
+                let tension = super::SurfaceTension::new(self.quad.clone(), &ones)?;
+                let hs_neg = super::force_jacobian(
+                    &self.quad,
+                    &[super::JacobianTerm::Local(&tension)],
+                    &self.ctrl,
+                )?
+                .local;
+                let g_solved = self.mass.solve(&self.area_gradient);
+                let mu_z = d.s.solve(&self.apply_c(&g_solved));
+                Some((z, *gz, self.area_rate(&p) / gz, mu_z, hs_neg))
             }
+        };
+        let (l_t, mu_t, p_t) = match &area {
+            None => (l, mu, p.clone()),
+            Some((z, _, sigma, mu_z, _)) => (
+                l.iter()
+                    .zip(z.iter())
+                    .map(|(a, b)| a + b * *sigma)
+                    .collect(),
+                mu.iter().zip(mu_z).map(|(a, b)| a - sigma * b).collect(),
+                p.iter()
+                    .zip(z.iter())
+                    .map(|(a, b)| a - b * *sigma)
+                    .collect::<Vec<_>>(),
+            ),
+        };
+        // -sigma H_S = sigma (-H_S), with the given sparse terms.
+        let scaled_hs = area.as_ref().map(|(_, _, sigma, _, hs_neg)| {
+            hs_neg.with_values(hs_neg.values().iter().map(|v| sigma * v).collect())
         });
-        Ok(dp)
+        let mut extra: Vec<(f64, &CsrMatrix)> = sparse.to_vec();
+        if let Some(h) = &scaled_hs {
+            extra.push((1.0, h));
+        }
+        let (a_t, b_t) = self.variations((1.0, &l_t), (-1.0, &mu_t), &p_t, &extra)?;
+        let mut x = self.mass_solve_columns(&a_t);
+        if let Some(y) = y {
+            assert_eq!(y.len(), w * w, "a 3n x 3n matrix, n = {n}");
+            x.par_iter_mut().zip(&y).for_each(|(a, b)| *a += b);
+        }
+        // Q = X - L S^-1 (C X + Bt).
+        let mut rhs = self.c_columns(&x, w);
+        for r in 0..n {
+            for (c, v) in b_t.row(r) {
+                rhs[r * w + c] += v;
+            }
+        }
+        let lift = self.lift_solved_columns(&rhs, w);
+        x.par_iter_mut().zip(&lift).for_each(|(a, b)| *a -= b);
+        let Some((z, gz, _, _, hs_neg)) = &area else {
+            return Ok(x);
+        };
+        // Q - z (g^T Q + (p - sigma z)^T H_S) / g.z, with H_S = -hs_neg symmetric.
+        let flat: Vec<f64> = p_t.iter().flat_map(|q| [q.x, q.y, q.z]).collect();
+        let hp = hs_neg.mul_vec(&flat);
+        let gq = self.dot_columns(&self.area_gradient, &x, w);
+        let dsigma: Vec<f64> = (0..w).map(|j| (gq[j] - hp[j]) / gz).collect();
+        x.par_chunks_mut(w).enumerate().for_each(|(r, row)| {
+            let zr = z[r / 3][r % 3];
+            row.iter_mut()
+                .zip(&dsigma)
+                .for_each(|(o, ds)| *o -= zr * ds);
+        });
+        Ok(x)
     }
 
     /// Sliding velocity `w = v_SC - v_BL = (1/C_f) Pi q_SC`, from the cytoskeleton force

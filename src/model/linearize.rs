@@ -220,9 +220,11 @@ impl Model {
 }
 
 impl Model {
-    /// `r = c M^-1 F_term` and its derivative `dr/dX = M^-1 (c H_term - dM r)` (dense
-    /// row-major `3n x 3n`; `H_term = dF_term/dX`, `dM r` the variation of the mass matrix
-    /// applied to `r`, [`Sliding::mass_variation`]): from `M r = c F`.
+    /// `r = c M^-1 F_term` and its derivative `dr/dX = M^-1 (c H_term - dM r)`, returned
+    /// unsolved as the sparse `3n x 3n` matrix `c H_term - dM r` (`H_term = dF_term/dX`, `dM
+    /// r` the variation of the mass matrix applied to `r`, [`Sliding::mass_variation`]):
+    /// from `M r = c F`. The mass solve is left to [`Sliding::tangential_linearization`],
+    /// which folds it into its own.
     fn density_derivative(
         &self,
         term: &Hyperelastic,
@@ -230,7 +232,7 @@ impl Model {
         x: &[Point],
         mass: &MassMatrix,
         sliding: &Sliding,
-    ) -> Result<(Vec<Point>, Vec<f64>), ModelError> {
+    ) -> Result<(Vec<Point>, CsrMatrix), ModelError> {
         let n = x.len();
         let w = 3 * n;
         let mut f = vec![Point::zeros(); n];
@@ -238,14 +240,12 @@ impl Model {
         let r: Vec<Point> = mass.solve(&f).into_iter().map(|p| p * c).collect();
         let h = force_jacobian(&self.quad, &[JacobianTerm::Local(term)], x)?;
         let dm = sliding.mass_variation(&r)?;
-        // c H - dM r, then (M^-1 (x) I_3) on each column.
         let mut trip: Vec<(usize, usize, f64)> = Vec::new();
         for row in 0..w {
             trip.extend(h.local.row(row).map(|(col, v)| (row, col, c * v)));
             trip.extend(dm.row(row).map(|(col, v)| (row, col, -v)));
         }
-        let dr = sliding.mass_solve_columns(&CsrMatrix::from_triplets(w, w, &trip));
-        Ok((r, dr))
+        Ok((r, CsrMatrix::from_triplets(w, w, &trip)))
     }
 
     /// `J <- J + Pi (dr/dX - J) + d(Pi)/dX [r - v]` for a pure vesicle whose nodes do not
@@ -270,16 +270,20 @@ impl Model {
         lipid_velocity: &[Point],
     ) -> Result<(), ModelError> {
         let sliding = Sliding::new(self.quad.clone(), x, mass.clone())?;
-        // u = r - v and y = dr/dX - J_v (row-major 3n x 3n).
+        // u = r - v and Y = dr/dX - J_v = -J_v + M^-1 (k H_mesh - dM r) (row-major 3n x 3n).
         let mut u: Vec<Point> = lipid_velocity.iter().map(|v| -v).collect();
-        let mut y: Vec<f64> = jac.iter().map(|v| -v).collect();
+        let y: Vec<f64> = jac.par_iter().map(|v| -v).collect();
+        let mut unsolved = None;
         if let (VesicleMesh::Regularised, Some(mesh)) = (kind, &self.mesh_elastic) {
             let k = self.params.mesh_relaxation();
-            let (r, dr) = self.density_derivative(mesh, k, x, mass, &sliding)?;
-            y.par_iter_mut().zip(&dr).for_each(|(a, b)| *a += b);
+            let (r, rhs) = self.density_derivative(mesh, k, x, mass, &sliding)?;
             u.iter_mut().zip(&r).for_each(|(a, b)| *a += b);
+            unsolved = Some(rhs);
         }
-        self.add_tangential(jac, &sliding, y, &u)
+        let sparse: Vec<(f64, &CsrMatrix)> = unsolved.iter().map(|m| (1.0, m)).collect();
+        let d = sliding.tangential_linearization(&u, Some(y), &sparse)?;
+        jac.par_iter_mut().zip(&d).for_each(|(a, b)| *a += b);
+        Ok(())
     }
 
     /// `J <- J + dw/dX` for the sliding velocity of a double layer, `w = (1/C_f) Pi q_SC =
@@ -308,25 +312,9 @@ impl Model {
             return Ok(());
         }
         let sliding = Sliding::new(self.quad.clone(), x, mass.clone())?;
-        let (r, dr) = self.density_derivative(sc, inv, x, mass, &sliding)?;
-        self.add_tangential(jac, &sliding, dr, &r)
-    }
-
-    /// `J <- J + Pi Y + d(Pi)/dX [u]` (`Y` row-major `3n x 3n`).
-    fn add_tangential(
-        &self,
-        jac: &mut [f64],
-        sliding: &Sliding,
-        mut y: Vec<f64>,
-        u: &[Point],
-    ) -> Result<(), ModelError> {
-        let w = 3 * u.len();
-        sliding.tangential_part_columns(&mut y, w);
-        let dpi = sliding.projection_derivative(u)?;
-        jac.par_iter_mut()
-            .zip(&y)
-            .zip(&dpi)
-            .for_each(|((a, b), c)| *a += b + c);
+        let (r, rhs) = self.density_derivative(sc, inv, x, mass, &sliding)?;
+        let d = sliding.tangential_linearization(&r, None, &[(1.0, &rhs)])?;
+        jac.par_iter_mut().zip(&d).for_each(|(a, b)| *a += b);
         Ok(())
     }
 

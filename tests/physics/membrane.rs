@@ -1525,3 +1525,49 @@ fn projection_derivative_matches_central_differences() {
     assert!(dense_err < 1e-10 * max_norm(&pu), "{dense_err:e}");
     assert!(worst < 1e-6, "{worst:e}");
 }
+
+/// `Sliding::tangential_linearization(u, Y, A)` = `Pi (Y + M^-1 A) + d(Pi u)/dX`, folded
+/// into one mass solve and one Schur solve of `3n` columns, against the same sum done term
+/// by term: the column projector `tangential_part_columns` of `Y + mass_solve_columns(A)`
+/// plus `projection_derivative(u)` (itself checked against central differences above), on
+/// the deformed discocyte at level 1 with a random dense `Y` and a sparse `A` (a mass
+/// variation, scaled).
+#[test]
+fn tangential_linearization_is_the_projection_of_its_columns_plus_the_variation() {
+    let (shape, quad) = build(ShapeKind::Biconcave, 1);
+    let cur: Vec<Point> = shape
+        .control
+        .iter()
+        .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
+        .collect();
+    let w = 3 * cur.len();
+    let u: Vec<Point> = cur
+        .iter()
+        .map(|x| Point::new(-x.y, x.x, 0.1 * x.z) + 0.3 * x)
+        .collect();
+    let mass = Arc::new(MassMatrix::new(&quad, &cur).unwrap());
+    let sliding = Sliding::new(quad.clone(), &cur, mass).unwrap();
+    let mut rng = Xorshift::new(5);
+    let y: Vec<f64> = (0..w * w).map(|_| rng.next_f64() - 0.5).collect();
+    let a = sliding.mass_variation(&u).unwrap();
+    let folded = sliding
+        .tangential_linearization(&u, Some(y.clone()), &[(0.7, &a)])
+        .unwrap();
+    let scaled = a.with_values(a.values().iter().map(|v| 0.7 * v).collect());
+    let mut by_terms: Vec<f64> = sliding
+        .mass_solve_columns(&scaled)
+        .iter()
+        .zip(&y)
+        .map(|(p, q)| p + q)
+        .collect();
+    sliding.tangential_part_columns(&mut by_terms, w);
+    let dpi = sliding.projection_derivative(&u).unwrap();
+    by_terms.iter_mut().zip(&dpi).for_each(|(p, q)| *p += q);
+    let scale = by_terms.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let gap = folded
+        .iter()
+        .zip(&by_terms)
+        .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+    println!("tangential linearisation folded against term by term: {gap:.1e} of {scale:.2}");
+    assert!(gap < 1e-12 * scale, "{gap:e} of {scale:e}");
+}
