@@ -11,9 +11,14 @@
 //! the initial state `y0` and the evaluation at `y1 = y0 + 0.2 F(y0)`, two default maximal
 //! steps (0.1 t*) away, where a `J` of age two is used on average.
 //!
+//! Each model runs with the Stokes numerics a scene of it gets by default
+//! ([`NumericsSection::resolve`]: GMRES for the capsule models, LU for the other two, the
+//! volume deflation on).
+//!
 //! Record fields: `level`, `model`, `control_points`, `evaluation_s` (at `y1`, preconditioned
 //! by `J(y0)`; median of `repeats`), `evaluation_plain_s` (at `y0`, no hints: the explicit
-//! scheme's evaluation), `stokes_assembly_s` (one `StokesSolver::operator`),
+//! scheme's evaluation), `stokes_assembly_s` (one `StokesSolver::operator`, the assembly
+//! alone, not factorised; before 2026-12-17 (fifth session) with its LU),
 //! `step_s_estimate` (3 plain evaluations), `linearize_s` ([`Model::linearize_with`] the
 //! operator and the bilayer velocity of the evaluation at `y0`, as a run passes them),
 //! `factor_s` (LU of `W`), `implicit_step_s_estimate` (2 evaluations + 1 factorisation +
@@ -29,7 +34,8 @@ use super::{check_level, median_time, peak_mem_mb, BenchError};
 use crate::model::{EvaluationHints, Model, ModelKind, ModelParams};
 use crate::observe::tracer::LayerMarkers;
 use crate::shapes::{Axis, ShapeKind, ShapeSpec};
-use crate::stokes::{BackgroundFlow, StokesParams, StokesSolver};
+use crate::scene::{NumericsSection, STOKES_GMRES};
+use crate::stokes::{BackgroundFlow, SolveMethod, StokesParams, StokesSolver};
 
 /// Levels accepted by the benchmark.
 pub const LEVELS: (usize, usize) = (1, 4);
@@ -46,7 +52,18 @@ pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
         };
         let shape = spec.build()?;
         let repeats = if level <= 2 { 3 } else { 1 };
-        let solver = StokesSolver::new(&shape.surface, StokesParams::default())?;
+        // The assembly alone: with GMRES the operator is not factorised.
+        let solver = StokesSolver::new(
+            &shape.surface,
+            StokesParams {
+                solve: SolveMethod::Gmres {
+                    rel_tol: STOKES_GMRES.rel_tol,
+                    restart: STOKES_GMRES.restart,
+                    max_iterations: STOKES_GMRES.max_iterations,
+                },
+                ..StokesParams::default()
+            },
+        )?;
         let (assembly, op) = median_time(repeats, || solver.operator(&shape.control, 0.4));
         drop(op?);
         for kind in [
@@ -57,13 +74,18 @@ pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
         ] {
             let mut params = ModelParams::paper(kind);
             params.viscosity_ratio = 0.4;
+            // The Stokes numerics a scene of this model runs with by default.
+            let stokes = NumericsSection::default()
+                .resolve(kind)
+                .map_err(|e| BenchError::Scene(Box::new(e)))?
+                .stokes;
             let model = Model::new(
                 params,
                 BackgroundFlow::Shear { rate: 0.5 },
                 &shape.surface,
                 &spec,
                 &shape.control,
-                StokesParams::default(),
+                stokes,
             )?;
             let state = model.initial_state(&shape.control);
             let (plain_s, ev) = median_time(repeats, || model.evaluate(&state));
