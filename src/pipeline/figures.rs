@@ -102,6 +102,31 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
     if !out.missing.is_empty() {
         return out;
     }
+    // A drawn run that stopped before its span says so, or its curve would end unexplained.
+    let mut stopped: Vec<String> = Vec::new();
+    for p in &spec.panels {
+        for s in &p.series {
+            for name in match_cases(all_names, &s.cases) {
+                if let Some(man) = d.manifests.get(&name).filter(|m| m.status == "failed") {
+                    let line = format!(
+                        "{name} ({})",
+                        super::matrix_figures::short_reason(man.error.as_deref().unwrap_or(""))
+                    );
+                    if !stopped.contains(&line) {
+                        stopped.push(line);
+                    }
+                }
+            }
+        }
+    }
+    let stopped_note = if stopped.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Stopped before the end of the span: {} (the report's case table).",
+            stopped.join(", ")
+        )
+    };
     let cols = spec.cols.unwrap_or(spec.panels.len()).max(1);
     let rows = spec.panels.len().div_ceil(cols);
     let mut fig = Figure::new(rows, cols)
@@ -112,7 +137,7 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
                 .map_or(crate::plot::DEFAULT_PANEL_SIZE.1, |s| s[1]),
         )
         .title(spec.title.clone())
-        .caption_note(format!("{} {}", spec.caption, d.note));
+        .caption_note(format!("{}{} {}", spec.caption, stopped_note, d.note));
     for p in &spec.panels {
         match build_panel(p, all_names, d) {
             Ok(panel) => fig = fig.panel(panel),
