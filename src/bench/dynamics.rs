@@ -33,8 +33,8 @@ use serde_json::{json, Value};
 use super::{check_level, median_time, peak_mem_mb, BenchError};
 use crate::model::{EvaluationHints, Model, ModelKind, ModelParams};
 use crate::observe::tracer::LayerMarkers;
-use crate::shapes::{Axis, ShapeKind, ShapeSpec};
 use crate::scene::{NumericsSection, STOKES_GMRES};
+use crate::shapes::{Axis, ShapeKind, ShapeSpec};
 use crate::stokes::{BackgroundFlow, SolveMethod, StokesParams, StokesSolver};
 
 /// Levels accepted by the benchmark.

@@ -610,8 +610,8 @@ observables = [
 }
 
 /// A matrix figure (the `extremes` study's kind): a run stopped by its step budget is a red
-/// cell and a finished one green; the report's case table names the stop; a matrix of an
-/// unknown quantity is bad input.
+/// cell and a finished one green; the figure's caption and the report's case table name the
+/// stop; a matrix of an unknown quantity is bad input.
 #[test]
 fn a_matrix_figure_shows_which_runs_ended_and_which_stopped() {
     let matrix = r#"
@@ -652,6 +652,13 @@ series = [{ cases = "a", label = "the point" }, { cases = "stopped", label = "2 
     assert!(
         ended > 2 * stopped && stopped > 2000,
         "ended {ended}, stopped {stopped} pixels"
+    );
+    // The caption names the drawn run that stopped, and only that one.
+    let svg = std::fs::read_to_string(figs.join("fig97.svg")).unwrap();
+    assert!(
+        svg.contains("Stopped before the end of the span: stopped (t* = ")
+            && !svg.contains(" a (t* = "),
+        "caption of fig97.svg"
     );
     let report = std::fs::read_to_string(figs.join("REPORT.md")).unwrap();
     assert!(
