@@ -1447,6 +1447,23 @@ fn force_jacobian_matches_directional_derivatives() {
     }
 }
 
+/// The tangential projector tests' setting: a smoothly deformed discocyte at level 1 (its
+/// quadrature and control points) and a field `u` with large tangential and normal parts
+/// (a rotation plus a normal field).
+fn deformed_discocyte_with_field() -> (Arc<MembraneQuadrature>, Vec<Point>, Vec<Point>) {
+    let (shape, quad) = build(ShapeKind::Biconcave, 1);
+    let cur: Vec<Point> = shape
+        .control
+        .iter()
+        .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
+        .collect();
+    let u: Vec<Point> = cur
+        .iter()
+        .map(|x| Point::new(-x.y, x.x, 0.1 * x.z) + 0.3 * x)
+        .collect();
+    (quad, cur, u)
+}
+
 /// The variation of the tangential projector with the geometry,
 /// `Sliding::projection_derivative(u)` = `d(Pi(X) u)/dX` at fixed `u` (used by the
 /// linearisation of the vesicle's mesh motion), against central differences (step 1e-6)
@@ -1455,17 +1472,8 @@ fn force_jacobian_matches_directional_derivatives() {
 /// that the dense projector `tangential_part_columns` is the GMRES one.
 #[test]
 fn projection_derivative_matches_central_differences() {
-    let (shape, quad) = build(ShapeKind::Biconcave, 1);
-    let cur: Vec<Point> = shape
-        .control
-        .iter()
-        .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
-        .collect();
+    let (quad, cur, u) = deformed_discocyte_with_field();
     let n = cur.len();
-    let u: Vec<Point> = cur
-        .iter()
-        .map(|x| Point::new(-x.y, x.x, 0.1 * x.z) + 0.3 * x)
-        .collect();
     let project = |x: &[Point]| -> Vec<Point> {
         let mass = Arc::new(MassMatrix::new(&quad, x).unwrap());
         Sliding::new(quad.clone(), x, mass)
@@ -1534,17 +1542,8 @@ fn projection_derivative_matches_central_differences() {
 /// variation, scaled).
 #[test]
 fn tangential_linearization_is_the_projection_of_its_columns_plus_the_variation() {
-    let (shape, quad) = build(ShapeKind::Biconcave, 1);
-    let cur: Vec<Point> = shape
-        .control
-        .iter()
-        .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
-        .collect();
+    let (quad, cur, u) = deformed_discocyte_with_field();
     let w = 3 * cur.len();
-    let u: Vec<Point> = cur
-        .iter()
-        .map(|x| Point::new(-x.y, x.x, 0.1 * x.z) + 0.3 * x)
-        .collect();
     let mass = Arc::new(MassMatrix::new(&quad, &cur).unwrap());
     let sliding = Sliding::new(quad.clone(), &cur, mass).unwrap();
     let mut rng = Xorshift::new(5);
