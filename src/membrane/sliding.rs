@@ -539,7 +539,7 @@ impl Sliding {
             }
         };
         let (l_t, mu_t, p_t) = match &area {
-            None => (l, mu, p.clone()),
+            None => (l, mu, p),
             Some((z, _, sigma, mu_z, _)) => (
                 l.iter()
                     .zip(z.iter())
