@@ -33,9 +33,9 @@ use serde_json::{json, Value};
 use super::{check_level, median_time, peak_mem_mb, BenchError};
 use crate::model::{EvaluationHints, Model, ModelKind, ModelParams};
 use crate::observe::tracer::LayerMarkers;
-use crate::scene::{NumericsSection, STOKES_GMRES};
+use crate::scene::NumericsSection;
 use crate::shapes::{Axis, ShapeKind, ShapeSpec};
-use crate::stokes::{BackgroundFlow, SolveMethod, StokesParams, StokesSolver};
+use crate::stokes::{BackgroundFlow, StokesSolver};
 
 /// Levels accepted by the benchmark.
 pub const LEVELS: (usize, usize) = (1, 4);
@@ -52,18 +52,15 @@ pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
         };
         let shape = spec.build()?;
         let repeats = if level <= 2 { 3 } else { 1 };
-        // The assembly alone: with GMRES the operator is not factorised.
-        let solver = StokesSolver::new(
-            &shape.surface,
-            StokesParams {
-                solve: SolveMethod::Gmres {
-                    rel_tol: STOKES_GMRES.rel_tol,
-                    restart: STOKES_GMRES.restart,
-                    max_iterations: STOKES_GMRES.max_iterations,
-                },
-                ..StokesParams::default()
-            },
-        )?;
+        // The Stokes numerics a scene of each model runs with by default.
+        let scene_stokes = |kind: ModelKind| {
+            NumericsSection::default()
+                .resolve(kind)
+                .map(|n| n.stokes)
+                .map_err(|e| BenchError::Scene(Box::new(e)))
+        };
+        // The assembly alone: a capsule's numerics (GMRES) do not factorise the operator.
+        let solver = StokesSolver::new(&shape.surface, scene_stokes(ModelKind::Capsule)?)?;
         let (assembly, op) = median_time(repeats, || solver.operator(&shape.control, 0.4));
         drop(op?);
         for kind in [
@@ -74,18 +71,13 @@ pub fn run(levels: &[usize]) -> Result<Vec<Value>, BenchError> {
         ] {
             let mut params = ModelParams::paper(kind);
             params.viscosity_ratio = 0.4;
-            // The Stokes numerics a scene of this model runs with by default.
-            let stokes = NumericsSection::default()
-                .resolve(kind)
-                .map_err(|e| BenchError::Scene(Box::new(e)))?
-                .stokes;
             let model = Model::new(
                 params,
                 BackgroundFlow::Shear { rate: 0.5 },
                 &shape.surface,
                 &spec,
                 &shape.control,
-                stokes,
+                scene_stokes(kind)?,
             )?;
             let state = model.initial_state(&shape.control);
             let (plain_s, ev) = median_time(repeats, || model.evaluate(&state));

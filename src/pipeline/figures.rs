@@ -89,36 +89,36 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
         missing: Vec::new(),
         error: None,
     };
+    // Every case the figure draws, once.
+    let mut drawn: Vec<String> = Vec::new();
     for p in &spec.panels {
         for s in &p.series {
             for name in match_cases(all_names, &s.cases) {
-                let present = d.data.get(&name).is_some_and(|x| x.is_some());
-                if !present && !out.missing.contains(&name) {
-                    out.missing.push(name);
+                if !drawn.contains(&name) {
+                    drawn.push(name);
                 }
             }
         }
     }
+    out.missing = drawn
+        .iter()
+        .filter(|name| !d.data.get(*name).is_some_and(|x| x.is_some()))
+        .cloned()
+        .collect();
     if !out.missing.is_empty() {
         return out;
     }
     // A drawn run that stopped before its span says so, or its curve would end unexplained.
-    let mut stopped: Vec<String> = Vec::new();
-    for p in &spec.panels {
-        for s in &p.series {
-            for name in match_cases(all_names, &s.cases) {
-                if let Some(man) = d.manifests.get(&name).filter(|m| m.status == "failed") {
-                    let line = format!(
-                        "{name} ({})",
-                        super::matrix_figures::short_reason(man.error.as_deref().unwrap_or(""))
-                    );
-                    if !stopped.contains(&line) {
-                        stopped.push(line);
-                    }
-                }
-            }
-        }
-    }
+    let stopped: Vec<String> = drawn
+        .iter()
+        .filter_map(|name| {
+            let man = d.manifests.get(name).filter(|m| m.status == "failed")?;
+            Some(format!(
+                "{name} ({})",
+                super::matrix_figures::short_reason(man.error.as_deref().unwrap_or(""))
+            ))
+        })
+        .collect();
     let stopped_note = if stopped.is_empty() {
         String::new()
     } else {
