@@ -20,8 +20,12 @@
 //!   otherwise;
 //! - every check of the study is evaluated with the setting's cases, and compared with
 //!   its verdict at the reference;
-//! - a setting with a failed run (a numerical failure cached as a result) has no values:
-//!   a truncated run's averages do not measure the flow; its cost still counts.
+//! - an observable that reads a failed run (a numerical failure cached as a result) has no
+//!   value: a truncated run's averages do not measure the flow. The setting's other
+//!   observables keep theirs, and the failed run's cost still counts;
+//! - the accepted time steps of the cases are given beside the wall time: they do not
+//!   depend on the machine's load, the wall time does (the runs share 2 cores with other
+//!   jobs), so the steps compare tolerances and the wall time compares per-step costs.
 //!
 //! The Pareto front of a set of (cost, error) points is the set of points that no other
 //! point beats in both (cost no larger and error no larger, one of them smaller).
@@ -250,11 +254,14 @@ pub struct SettingResult {
     /// Every case of the setting is in the cache.
     pub complete: bool,
     pub missing: Vec<String>,
-    /// Cases whose run stopped on a numerical failure (with the reason): the setting has
-    /// no values (a truncated run's averages are not measurements of the flow).
+    /// Cases whose run stopped on a numerical failure (with the reason): the observables
+    /// that read them have no value (a truncated run's averages are not measurements of
+    /// the flow).
     pub failed: Vec<String>,
     /// Sum of the recorded wall seconds of the cached cases.
     pub wall_s: f64,
+    /// Sum of the accepted time steps of the cached cases.
+    pub steps: usize,
     /// The observables' values (`None`: missing or undetermined).
     pub values: BTreeMap<String, Option<String>>,
     /// Error against the reference (`None`: no value, or no reference).
@@ -337,6 +344,26 @@ fn evaluate_observable(e: &Expr, st: &StudyState) -> Value {
     e.eval(&lookup).unwrap_or(Value::Unknown)
 }
 
+/// The observables' values at one setting: `Unknown` for one that reads a failed run
+/// (module documentation), whatever the run left in its quantities.
+fn observable_values(exprs: &[Expr], st: &StudyState) -> Vec<Value> {
+    let failed = |case: &str| st.manifests.get(case).is_some_and(|m| m.status == "failed");
+    exprs
+        .iter()
+        .map(|e| {
+            let reads_failed = e
+                .refs()
+                .iter()
+                .any(|r| failed(r.split_once('.').map_or(r.as_str(), |(c, _)| c)));
+            if reads_failed {
+                Value::Unknown
+            } else {
+                evaluate_observable(e, st)
+            }
+        })
+        .collect()
+}
+
 /// Measures every (study, setting) from the loaded states (`states[i]` holds the cases of
 /// `variants[i]`).
 pub fn measure(
@@ -369,17 +396,14 @@ pub fn measure(
                 .map(|c| c.name.clone())
                 .collect();
             let wall_s = st.manifests.values().map(|m| m.wall_s).sum();
+            let steps = st.manifests.values().map(|m| m.steps).sum();
             let failed: Vec<String> = st
                 .manifests
                 .iter()
                 .filter(|(_, m)| m.status == "failed")
                 .map(|(n, m)| format!("{n} ({})", m.error.as_deref().unwrap_or("failed")))
                 .collect();
-            let vals: Vec<Value> = if failed.is_empty() {
-                exprs.iter().map(|e| evaluate_observable(e, st)).collect()
-            } else {
-                vec![Value::Unknown; exprs.len()]
-            };
+            let vals = observable_values(&exprs, st);
             let verdicts = study
                 .checks
                 .iter()
@@ -395,6 +419,7 @@ pub fn measure(
                 missing,
                 failed,
                 wall_s,
+                steps,
                 values: ts
                     .observables
                     .iter()
@@ -468,16 +493,20 @@ pub fn markdown(spec: &TradeoffSpec, results: &[StudyTradeoff], figures: &[Strin
                 );
             }
         }
-        let _ = write!(s, "| setting | cases | wall |");
+        let _ = write!(s, "| setting | cases | wall | steps |");
         for o in &st.observables {
             let _ = write!(s, " {o} (error) |");
         }
         let _ = writeln!(s);
-        let _ = writeln!(s, "|---|---|---|{}", "---|".repeat(st.observables.len()));
+        let _ = writeln!(
+            s,
+            "|---|---|---|---|{}",
+            "---|".repeat(st.observables.len())
+        );
         for r in &st.settings {
             let _ = write!(
                 s,
-                "| {} | {} | {} |",
+                "| {} | {} | {} | {} |",
                 r.label,
                 if !r.complete {
                     format!("missing: {}", r.missing.join(", "))
@@ -488,6 +517,11 @@ pub fn markdown(spec: &TradeoffSpec, results: &[StudyTradeoff], figures: &[Strin
                 },
                 if r.complete {
                     super::fmt_duration(r.wall_s)
+                } else {
+                    "-".into()
+                },
+                if r.complete {
+                    r.steps.to_string()
                 } else {
                     "-".into()
                 }
@@ -644,7 +678,10 @@ pub fn render(
             .map(|r| r.label.as_str())
             .collect();
         if !failed.is_empty() {
-            outcome.caption += &format!(" Runs failed (no values): {}.", failed.join(", "));
+            outcome.caption += &format!(
+                " Runs failed (the observables that read them have no value): {}.",
+                failed.join(", ")
+            );
         }
         if st.reference.is_none() {
             outcome.error = Some("no reference setting has all its cases in the cache".into());
@@ -739,6 +776,50 @@ mod tests {
         assert_eq!(pareto_front(&[(1.0, 0.3), (1.0, 0.2), (2.0, 0.2)]), vec![1]);
         assert_eq!(cheapest_within(&pts, 0.2), Some(1));
         assert_eq!(cheapest_within(&pts, 0.001), None);
+    }
+
+    /// A setting where one case's run failed: the observables that read it have no value,
+    /// even where the truncated run left a number; the other case's observables keep
+    /// theirs, and so does an expression over the finished case alone.
+    #[test]
+    fn only_the_observables_that_read_a_failed_run_lose_their_value() {
+        let manifest = |status: &str| super::super::cache::Manifest {
+            key: String::new(),
+            case: String::new(),
+            status: status.into(),
+            error: None,
+            wall_s: 1.0,
+            steps: 10,
+            files: Vec::new(),
+        };
+        let quantities = |d: f64| Some(BTreeMap::from([("d_mean", Value::Num(d))]));
+        let st = StudyState {
+            name: "s".into(),
+            cases: Vec::new(),
+            data: BTreeMap::new(),
+            quantities: BTreeMap::from([
+                ("ok".to_string(), quantities(0.5)),
+                ("broke".to_string(), quantities(0.3)),
+            ]),
+            manifests: BTreeMap::from([
+                ("ok".to_string(), manifest("finished")),
+                ("broke".to_string(), manifest("failed")),
+            ]),
+        };
+        let exprs: Vec<Expr> = [
+            "ok.d_mean",
+            "broke.d_mean",
+            "ok.d_mean - broke.d_mean",
+            "2 * ok.d_mean",
+        ]
+        .iter()
+        .map(|e| Expr::parse(e).unwrap())
+        .collect();
+        let v = observable_values(&exprs, &st);
+        assert!(matches!(v[0], Value::Num(x) if x == 0.5), "{v:?}");
+        assert!(matches!(v[1], Value::Unknown), "{v:?}");
+        assert!(matches!(v[2], Value::Unknown), "{v:?}");
+        assert!(matches!(v[3], Value::Num(x) if x == 1.0), "{v:?}");
     }
 
     #[test]

@@ -523,6 +523,7 @@ observables = [
     for s in settings {
         assert_eq!(s["complete"], true, "{s}");
         assert!(s["wall_s"].as_f64().unwrap() > 0.0, "{s}");
+        assert!(s["steps"].as_u64().unwrap() > 0, "{s}");
         // The check on `a` alone is evaluated at every setting; the one needing `b`
         // (not run by the trade-off) is not.
         assert_eq!(s["verdicts"]["recorded-difference"], "differs", "{s}");
