@@ -12,6 +12,7 @@
 
 pub mod bench;
 pub mod error;
+pub mod file_lock;
 pub mod interrupt;
 pub mod io;
 pub mod linalg;

@@ -129,7 +129,7 @@ pub fn force_jacobian(
     terms: &[JacobianTerm],
     ctrl: &[Point],
 ) -> Result<ForceJacobian, MembraneError> {
-    quad.check_ctrl(ctrl)?;
+    let pts = quad.surface_points(ctrl)?;
     let n = ctrl.len();
     let mut rank_one = Vec::new();
     let mut owned: Vec<(f64, Box<dyn PointDensity>)> = Vec::new();
@@ -163,7 +163,7 @@ pub fn force_jacobian(
             let mut block = vec![0.0; 9 * m * m];
             for (k, (q, slots)) in row.iter().zip(&all_slots).enumerate() {
                 let b = &q.basis;
-                let p = b.point(ctrl);
+                let p = pts[quad.offset(e) + k];
                 let h = point_hessian(&weighted, quad.offset(e) + k, &p).map_err(|d| {
                     let jacobian = match d {
                         DensityError::Surface(j) | DensityError::Reference(j) => j,

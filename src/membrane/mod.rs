@@ -47,6 +47,7 @@ pub mod incompressibility;
 pub mod jacobian;
 pub mod mass;
 pub mod mobility;
+mod points_memo;
 pub mod reference_map;
 pub mod sliding;
 
@@ -180,6 +181,7 @@ pub struct MembraneQuadrature {
     tab: Tabulation,
     offsets: Vec<usize>,
     n_control: usize,
+    memo: points_memo::PointsMemo,
 }
 
 impl MembraneQuadrature {
@@ -195,6 +197,7 @@ impl MembraneQuadrature {
             tab,
             offsets,
             n_control: surface.n_control_points(),
+            memo: Default::default(),
         }))
     }
 
@@ -241,19 +244,29 @@ impl MembraneQuadrature {
         Ok(())
     }
 
+    /// The surface points `x, a_1, a_2, a_11, a_12, a_22` of `ctrl` at every quadrature
+    /// point, flat order, from a memo of the last few control nets (exact: a hit needs
+    /// the same control points bit for bit; [`points_memo`]).
+    pub fn surface_points(&self, ctrl: &[Point]) -> Result<Arc<Vec<SurfacePoint>>, MembraneError> {
+        self.check_ctrl(ctrl)?;
+        Ok(self.memo.points(&self.tab, ctrl))
+    }
+
     /// Surface points at every quadrature point, with `weight * |a1 x a2|`, flat order.
     /// Errors on a non-positive area element.
     pub fn points(&self, ctrl: &[Point]) -> Result<Vec<(SurfacePoint, f64)>, MembraneError> {
-        self.check_ctrl(ctrl)?;
+        let pts = self.surface_points(ctrl)?;
         let rows: Result<Vec<Vec<(SurfacePoint, f64)>>, MembraneError> = self
             .tab
             .elements
             .par_iter()
             .enumerate()
             .map(|(e, row)| {
+                let first = self.offsets[e];
                 row.iter()
-                    .map(|q| {
-                        let p = q.basis.point(ctrl);
+                    .enumerate()
+                    .map(|(k, q)| {
+                        let p = pts[first + k];
                         let j = p.jacobian();
                         if !(j > 0.0 && j.is_finite()) {
                             return Err(MembraneError::DegenerateSurface {
@@ -375,7 +388,7 @@ pub fn assemble(
     density: &dyn PointDensity,
     gradient: Option<&mut [Point]>,
 ) -> Result<f64, MembraneError> {
-    quad.check_ctrl(ctrl)?;
+    let pts = quad.surface_points(ctrl)?;
     if let Some(g) = gradient.as_deref() {
         quad.check_field("gradient output", g)?;
     }
@@ -392,8 +405,8 @@ pub fn assemble(
             let mut acc: Vec<Point> = Vec::new();
             let mut g = LocalGradient::default();
             for (k, q) in row.iter().enumerate() {
-                let p = q.basis.point(ctrl);
                 let flat = quad.offsets[e] + k;
+                let p = pts[flat];
                 let phi = density
                     .density(flat, &p, if want_grad { Some(&mut g) } else { None })
                     .map_err(|d| match d {

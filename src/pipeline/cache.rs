@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::case::CaseDef;
+use crate::file_lock::{FileLock, LockError};
 use crate::scene::{Progress, SceneError};
 
 /// The manifest of a complete entry.
@@ -202,7 +203,7 @@ impl Cache {
     ) -> Result<Option<T>, CacheError> {
         let dir = self.entry(case);
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-        let Some(_lock) = Lock::acquire(&dir.join(LOCK), false)? else {
+        let Some(_lock) = lock_entry(&dir.join(LOCK), false)? else {
             return Ok(None);
         };
         f(self).map(Some)
@@ -241,7 +242,7 @@ impl Cache {
     ) -> Result<Option<Manifest>, CacheError> {
         let dir = self.entry(case);
         std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-        let Some(_lock) = Lock::acquire(&dir.join(LOCK), wait)? else {
+        let Some(_lock) = lock_entry(&dir.join(LOCK), wait)? else {
             return Ok(None);
         };
         match self.status(case) {
@@ -354,69 +355,16 @@ impl Cache {
     }
 }
 
-/// The exclusive lock of an entry: an advisory lock (`flock`) on its `lock` file, released
-/// by the kernel when the holder exits in any way (SIGKILL included), so no lock is ever
-/// stale. The file holds the holder's host and pid, for messages; it is never removed
-/// (removing a locked file would let a second process lock a new one). On a shared file
-/// system the lock works where the file system supports `flock` (NFS v4, Lustre mounted
-/// with `flock`, BeeGFS, GPFS).
-struct Lock {
-    _file: std::fs::File,
-}
-
+/// The name of an entry's lock file ([`crate::file_lock`]).
 const LOCK: &str = "lock";
 
-fn host_name() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|s| s.trim().to_string())
-        .unwrap_or_else(|_| "?".into())
-}
-
-impl Lock {
-    /// Takes the lock, waiting for another holder when `wait` (polling for a stop request
-    /// meanwhile), else returning `None` when it is held.
-    fn acquire(path: &Path, wait: bool) -> Result<Option<Self>, CacheError> {
-        let file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(path)
-            .map_err(io(path))?;
-        let mut announced = false;
-        loop {
-            match file.try_lock() {
-                Ok(()) => {
-                    let mut f = &file;
-                    let text = format!("{} {}\n", host_name(), std::process::id());
-                    f.set_len(0)
-                        .and_then(|_| f.write_all(text.as_bytes()))
-                        .map_err(io(path))?;
-                    return Ok(Some(Self { _file: file }));
-                }
-                Err(std::fs::TryLockError::WouldBlock) => {
-                    if !wait {
-                        return Ok(None);
-                    }
-                    if let Some(signal) = crate::interrupt::requested() {
-                        return Err(CacheError::Interrupted {
-                            signal: crate::interrupt::name(signal),
-                            path: path.display().to_string(),
-                        });
-                    }
-                    if !announced {
-                        let owner = std::fs::read_to_string(path).unwrap_or_default();
-                        eprintln!(
-                            "note: {} is held by {} (host pid); waiting",
-                            path.display(),
-                            owner.trim()
-                        );
-                        announced = true;
-                    }
-                    std::thread::sleep(std::time::Duration::from_millis(500));
-                }
-                Err(std::fs::TryLockError::Error(e)) => return Err(io(path)(e)),
-            }
-        }
-    }
+/// Takes the lock of an entry ([`FileLock::acquire`]), as a cache error.
+fn lock_entry(path: &Path, wait: bool) -> Result<Option<FileLock>, CacheError> {
+    FileLock::acquire(path, wait).map_err(|e| match e {
+        LockError::Io(e) => io(path)(e),
+        LockError::Interrupted(signal) => CacheError::Interrupted {
+            signal: crate::interrupt::name(signal),
+            path: path.display().to_string(),
+        },
+    })
 }

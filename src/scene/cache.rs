@@ -21,7 +21,9 @@
 //! mismatching is reported on stderr, never used, and replaced by a new relaxation. The
 //! directory is `$RBCFLOW_CACHE` if set, else `.rbcflow-cache/` in the current directory
 //! ([`cache_dir`]). A file is written to a temporary name and renamed, so that concurrent
-//! runs never read a partial file; a failed write is reported and the run goes on.
+//! runs never read a partial file; a failed write is reported and the run goes on. A
+//! relaxation holds the lock `<file>.lock` ([`crate::file_lock`]): a second process that
+//! misses the same key waits for it and then loads the file instead of relaxing again.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -29,6 +31,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 
 use super::SceneError;
+use crate::file_lock::{FileLock, LockError};
 use crate::membrane::MechanicsParams;
 use crate::mesh::Point;
 use crate::model::{ModelError, QuasiSphere, QuasiSphereParams, QuasiSphereReport};
@@ -207,6 +210,35 @@ pub fn load_or_relax(
     };
     if reason != "not cached" {
         eprintln!("reference: cache file not used: {reason}");
+    }
+    // One relaxation per key: a second process that needs it waits for the first and
+    // loads its file (two pipeline jobs starting cases with a new reference used to relax
+    // it twice at once, 40 min each at level 2 with the fine quadrature). Without a lock
+    // (the directory cannot be written) the run relaxes on its own.
+    let _lock = match std::fs::create_dir_all(dir)
+        .map_err(LockError::Io)
+        .and_then(|_| FileLock::acquire(&dir.join(format!("{}.lock", key.file_name())), true))
+    {
+        Ok(lock) => lock,
+        Err(LockError::Interrupted(signal)) => {
+            return Err(SceneError::Stopped {
+                signal,
+                waiting_for: path.display().to_string(),
+            })
+        }
+        Err(LockError::Io(e)) => {
+            eprintln!("reference: no lock on the cache ({e}); relaxing without one");
+            None
+        }
+    };
+    if let Ok(q) = load(&path, key) {
+        eprintln!(
+            "reference: quasi-sphere ({:?}, C0 = {}) loaded from {}, relaxed meanwhile by another process",
+            key.params.symmetry,
+            key.params.spontaneous_curvature,
+            path.display()
+        );
+        return Ok((q, Outcome::Loaded(path)));
     }
     let t = Instant::now();
     let q = relax()?;

@@ -74,6 +74,10 @@ pub enum SceneError {
     Json(#[from] serde_json::Error),
     #[error("cannot resume from {path}: {why}")]
     Resume { path: String, why: String },
+    /// Stopped by a signal while waiting for another process's quasi-sphere relaxation
+    /// (nothing of this run to checkpoint yet).
+    #[error("stopped by {} while waiting for the relaxation of {waiting_for} by another process", crate::interrupt::name(*signal))]
+    Stopped { signal: i32, waiting_for: String },
     /// Stopped by a signal ([`crate::interrupt`]) after writing its checkpoint.
     #[error("stopped by {} at t* = {time:.6}; checkpoint {checkpoint} written (the next `rbcflow run` or `case` resumes it; `rbcflow scene` with --resume)", crate::interrupt::name(*signal))]
     Interrupted {

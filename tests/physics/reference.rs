@@ -580,6 +580,38 @@ fn cached_reference_round_trips_bit_for_bit_and_mismatches_are_not_used() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Two processes (here: threads, each with its own lock file handle) that miss the same
+/// key at once relax it once: the second waits for the first's lock and loads its file.
+#[test]
+fn a_reference_missed_twice_at_once_is_relaxed_once() {
+    let dir = temp_dir("cache-lock");
+    let (spec, ctrl, quad, params) = sphere_case(1);
+    let key = CacheKey::new(&spec, &ctrl, &params);
+    let relaxations = std::sync::atomic::AtomicUsize::new(0);
+    let run = || {
+        load_or_relax(&dir, &key, || {
+            relaxations.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            // Long enough that the other thread misses the file and reaches the lock.
+            std::thread::sleep(std::time::Duration::from_millis(1500));
+            relax(&quad, &ctrl, &params)
+        })
+        .unwrap()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(run);
+        let b = s.spawn(run);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    assert_eq!(relaxations.load(std::sync::atomic::Ordering::SeqCst), 1);
+    let loaded = [&a.1, &b.1]
+        .iter()
+        .filter(|o| matches!(o, Outcome::Loaded(_)))
+        .count();
+    assert_eq!(loaded, 1, "{:?} {:?}", a.1, b.1);
+    assert_eq!(bits(&a.0.control), bits(&b.0.control));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn scene_key_reference_symmetry() {
     let base = r#"
