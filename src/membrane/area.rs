@@ -38,6 +38,10 @@ use crate::surface::SurfacePoint;
 struct AreaDensity;
 
 impl PointDensity for AreaDensity {
+    fn reads(&self) -> [bool; 6] {
+        [false, true, true, false, false, false]
+    }
+
     fn density(
         &self,
         _flat: usize,
@@ -74,6 +78,10 @@ pub fn area_element(
 struct VolumeDensity(Point);
 
 impl PointDensity for VolumeDensity {
+    fn reads(&self) -> [bool; 6] {
+        [true, true, true, false, false, false]
+    }
+
     fn density(
         &self,
         _flat: usize,
@@ -207,7 +215,7 @@ impl GlobalConstraint {
 
     /// The density of the measured quantity at `ctrl` (for the volume, about the mean
     /// control point of `ctrl`, held fixed): `Q = assemble(density)`.
-    pub(crate) fn measure_density(&self, ctrl: &[Point]) -> Box<dyn PointDensity> {
+    pub fn measure_density(&self, ctrl: &[Point]) -> Box<dyn PointDensity> {
         match self.measure {
             GlobalMeasure::Area => Box::new(AreaDensity),
             GlobalMeasure::Volume => Box::new(VolumeDensity(
@@ -285,6 +293,10 @@ impl SurfaceTension {
 }
 
 impl PointDensity for SurfaceTension {
+    fn reads(&self) -> [bool; 6] {
+        [false, true, true, false, false, false]
+    }
+
     fn density(
         &self,
         flat: usize,

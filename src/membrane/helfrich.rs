@@ -107,6 +107,11 @@ impl Helfrich {
 }
 
 impl PointDensity for Helfrich {
+    /// Both fundamental forms, not the position.
+    fn reads(&self) -> [bool; 6] {
+        [false, true, true, true, true, true]
+    }
+
     fn density(
         &self,
         _flat: usize,

@@ -257,6 +257,11 @@ impl Hyperelastic {
 }
 
 impl PointDensity for Hyperelastic {
+    /// The first fundamental form only.
+    fn reads(&self) -> [bool; 6] {
+        [false, true, true, false, false, false]
+    }
+
     fn density(
         &self,
         flat: usize,

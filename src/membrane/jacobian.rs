@@ -28,7 +28,8 @@
 //!
 //! # Cost
 //!
-//! 36 gradient evaluations per point and term, then a `(3m)^2` block per point (`m` the
+//! 36 gradient evaluations per point and term (fewer for a term that reads fewer of the six
+//! fields, [`PointDensity::reads`]: 12 for a hyperelastic law), then a `(3m)^2` block per point (`m` the
 //! patch size, 12 for regular patches); `rbcflow bench dynamics` reports it inside
 //! `linearize_s`.
 
@@ -87,9 +88,17 @@ fn gradient_fields(g: &LocalGradient) -> [Vector3<f64>; 6] {
     [g.x, g.a1, g.a2, g.a11, g.a12, g.a22]
 }
 
+/// A density term of the sum, with its weight and the fields it reads
+/// ([`PointDensity::reads`]).
+type Weighted<'a> = (f64, &'a dyn PointDensity, [bool; 6]);
+
 /// `d^2(sum_t s_t Phi_t)/dg^2` at one point, `h[18 * r + c]` with `r, c = 3 alpha + a`.
+/// A term is differenced only along the fields it reads: along the others its gradient
+/// does not change (its columns there are zero) and its gradient there is zero (so are
+/// its rows, by symmetry). For the capsule this is 54 gradient evaluations a point
+/// instead of 108 (Skalak 12, Helfrich 30, area 12).
 fn point_hessian(
-    weighted: &[(f64, &dyn PointDensity)],
+    weighted: &[Weighted],
     flat: usize,
     p: &SurfacePoint,
 ) -> Result<[f64; 324], DensityError> {
@@ -102,7 +111,10 @@ fn point_hessian(
             for (sign, s) in [(1.0, delta), (-1.0, -delta)] {
                 let mut q = *p;
                 fields(&mut q)[alpha][a] += s;
-                for (w, d) in weighted {
+                for (w, d, reads) in weighted {
+                    if !reads[alpha] {
+                        continue;
+                    }
                     d.density(flat, &q, Some(&mut g))?;
                     for (beta, v) in gradient_fields(&g).iter().enumerate() {
                         for b in 0..3 {
@@ -144,14 +156,14 @@ pub fn force_jacobian(
             ));
         }
     }
-    let mut weighted: Vec<(f64, &dyn PointDensity)> = terms
+    let mut weighted: Vec<Weighted> = terms
         .iter()
         .filter_map(|t| match t {
-            JacobianTerm::Local(d) => Some((1.0, *d)),
+            JacobianTerm::Local(d) => Some((1.0, *d, d.reads())),
             JacobianTerm::Global(_) => None,
         })
         .collect();
-    weighted.extend(owned.iter().map(|(w, d)| (*w, d.as_ref())));
+    weighted.extend(owned.iter().map(|(w, d)| (*w, d.as_ref(), d.reads())));
     let tab = quad.tabulation();
     let per_element: Result<Vec<Vec<Triplet>>, MembraneError> = tab
         .elements

@@ -375,6 +375,15 @@ pub trait PointDensity: Sync {
         p: &SurfacePoint,
         grad: Option<&mut LocalGradient>,
     ) -> Result<f64, DensityError>;
+
+    /// Which of the local fields `(x, a_1, a_2, a_11, a_12, a_22)` (the order of
+    /// [`LocalGradient`]) the density reads. Along a field it does not read, its value and
+    /// gradient do not change and its gradient is zero, so the point Hessian of the
+    /// linearisation does not perturb that field for it ([`jacobian`]). Default: all six;
+    /// a wrong `false` is caught by the per-term test of `tests/physics/membrane.rs`.
+    fn reads(&self) -> [bool; 6] {
+        [true; 6]
+    }
 }
 
 /// `W_h = sum_q w_q Phi_q` and, if `gradient` is given, `dW_h/dX_i` written into it

@@ -23,6 +23,8 @@
 //! - an observable that reads a failed run (a numerical failure cached as a result) has no
 //!   value: a truncated run's averages do not measure the flow. The setting's other
 //!   observables keep theirs, and the failed run's cost still counts;
+//! - the cost of an observable at a setting is the wall time of the cases it reads (a
+//!   capsule observable is not charged with the capsule-capsule run of the same setting);
 //! - the accepted time steps of the cases are given beside the wall time: they do not
 //!   depend on the machine's load, the wall time does (the runs share 2 cores with other
 //!   jobs), so the steps compare tolerances and the wall time compares per-step costs.
@@ -262,6 +264,8 @@ pub struct SettingResult {
     pub wall_s: f64,
     /// Sum of the accepted time steps of the cached cases.
     pub steps: usize,
+    /// Observable -> summed wall seconds of the cached cases it reads.
+    pub costs: BTreeMap<String, f64>,
     /// The observables' values (`None`: missing or undetermined).
     pub values: BTreeMap<String, Option<String>>,
     /// Error against the reference (`None`: no value, or no reference).
@@ -364,6 +368,19 @@ fn observable_values(exprs: &[Expr], st: &StudyState) -> Vec<Value> {
         .collect()
 }
 
+/// The summed wall seconds of the cached cases that `e` reads.
+fn cases_wall(e: &Expr, st: &StudyState) -> f64 {
+    let mut cases: Vec<&str> = e
+        .refs()
+        .iter()
+        .map(|r| r.split_once('.').map_or(r.as_str(), |(c, _)| c))
+        .filter_map(|c| st.manifests.get_key_value(c).map(|(k, _)| k.as_str()))
+        .collect();
+    cases.sort_unstable();
+    cases.dedup();
+    cases.iter().map(|c| st.manifests[*c].wall_s).sum()
+}
+
 /// Measures every (study, setting) from the loaded states (`states[i]` holds the cases of
 /// `variants[i]`).
 pub fn measure(
@@ -404,6 +421,12 @@ pub fn measure(
                 .map(|(n, m)| format!("{n} ({})", m.error.as_deref().unwrap_or("failed")))
                 .collect();
             let vals = observable_values(&exprs, st);
+            let costs = ts
+                .observables
+                .iter()
+                .zip(&exprs)
+                .map(|(o, e)| (o.name.clone(), cases_wall(e, st)))
+                .collect();
             let verdicts = study
                 .checks
                 .iter()
@@ -420,6 +443,7 @@ pub fn measure(
                 failed,
                 wall_s,
                 steps,
+                costs,
                 values: ts
                     .observables
                     .iter()
@@ -555,7 +579,7 @@ pub fn markdown(spec: &TradeoffSpec, results: &[StudyTradeoff], figures: &[Strin
                 .iter()
                 .map(|r| {
                     (
-                        r.wall_s,
+                        r.costs.get(o).copied().unwrap_or(f64::NAN),
                         r.errors.get(o).copied().flatten().unwrap_or(f64::NAN),
                     )
                 })
@@ -653,7 +677,7 @@ pub fn render(
             id: id.clone(),
             title: format!("Error against cost, study {}", st.study),
             caption: format!(
-                "Error of each observable against the finest setting run ({reference_label}; error 0, not drawn), against the summed wall time of the setting's cases, one colour per setting; dashed: the Pareto front. {}",
+                "Error of each observable against the finest setting run ({reference_label}; error 0, not drawn: its cost is the dotted vertical line), against the summed wall time of the cases the observable reads, one colour per setting; dashed: the Pareto front. A panel is left out where every setting agrees with the reference (error 0 throughout, e.g. a regime). {}",
                 spec.caption
             ),
             files: Vec::new(),
@@ -688,6 +712,10 @@ pub fn render(
             out.push(outcome);
             continue;
         }
+        let reference_result = st
+            .settings
+            .iter()
+            .find(|r| Some(&r.setting) == st.reference.as_ref());
         let mut panels = Vec::new();
         for o in &st.observables {
             let pts: Vec<(usize, (f64, f64))> = st
@@ -698,7 +726,7 @@ pub fn render(
                     (
                         k,
                         (
-                            r.wall_s,
+                            r.costs.get(o).copied().unwrap_or(f64::NAN),
                             r.errors.get(o).copied().flatten().unwrap_or(f64::NAN),
                         ),
                     )
@@ -710,9 +738,20 @@ pub fn render(
             }
             let xy: Vec<(f64, f64)> = pts.iter().map(|p| p.1).collect();
             let front: Vec<(f64, f64)> = pareto_front(&xy).into_iter().map(|i| xy[i]).collect();
-            let mut panel = Panel::new(Axis::log("wall time of the runs (s)"), Axis::log("error"))
-                .title(o.clone())
-                .series(Series::dashed(colors::GREY, front));
+            let mut panel = Panel::new(
+                Axis::log("wall time of the runs it reads (s)"),
+                Axis::log("error"),
+            )
+            .title(o.clone())
+            .series(Series::dashed(colors::GREY, front));
+            if let Some(c) = reference_result
+                .and_then(|r| r.costs.get(o))
+                .filter(|c| **c > 0.0)
+            {
+                let mut line = crate::plot::RefLine::vertical(*c, colors::GREY);
+                line.label = Some("reference".into());
+                panel = panel.ref_line(line);
+            }
             for (k, p) in &pts {
                 // The setting's place in [[tradeoff.settings]]: one colour per setting in
                 // every figure.

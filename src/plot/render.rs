@@ -159,8 +159,18 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
         if let Some(label) = &r.label {
             let st = style(text::REF_LABEL, color);
             if r.vertical {
+                // Beside the line, on its left when it is near the right edge (the label
+                // would be cut by the panel's border).
+                let px = chart.backend_coord(&(r.at, other.1)).0;
+                let span = chart.plotting_area().get_pixel_range().0;
+                let near_right = px > span.start + 3 * (span.end - span.start) / 4;
+                let (st, dx) = if near_right {
+                    (st.pos(Pos::new(HPos::Right, VPos::Top)), -4)
+                } else {
+                    (st, 4)
+                };
                 chart.draw_series(once(
-                    EmptyElement::at((r.at, other.1)) + Text::new(label.clone(), (4, 4), st),
+                    EmptyElement::at((r.at, other.1)) + Text::new(label.clone(), (dx, 4), st),
                 ))?;
             } else {
                 let st = st.pos(Pos::new(HPos::Right, VPos::Bottom));

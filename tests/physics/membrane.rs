@@ -176,6 +176,10 @@ macro_rules! term_tests {
             fn point_hessian_is_the_derivative_of_the_forces() {
                 check_point_hessian(stringify!($name), BUILD);
             }
+            #[test]
+            fn fields_it_does_not_read_change_nothing() {
+                check_reads(stringify!($name), BUILD);
+            }
         }
     )*};
 }
@@ -342,6 +346,72 @@ fn check_point_hessian(name: &str, build: Build) {
         println!("level {level} {name:15} |Hv - FD|/|FD| = {worst:.1e}");
         assert!(worst < 1e-6, "{name} level {level}: {worst:e}");
     }
+}
+
+/// A density's [`PointDensity::reads`] names every field it reads: moving a field it says
+/// it does not read leaves its value and gradient unchanged to the bit, and its gradient
+/// along such a field is zero (what the point Hessian relies on to skip it). Checked at
+/// every quadrature point of a perturbed, stretched discocyte at level 1, each unread field
+/// moved by a random vector of size ~0.5.
+fn check_reads(name: &str, build: Build) {
+    let (shape, quad, x) = perturbed_biconcave(1, 13);
+    let x: Vec<Point> = x.iter().map(|p| p * 1.05).collect();
+    let term = build(&shape, &quad, &x);
+    let owned;
+    let density: &dyn PointDensity = match &term {
+        TermUnderTest::Local(t) => t.as_ref(),
+        TermUnderTest::Global(g) => {
+            owned = g.measure_density(&x);
+            owned.as_ref()
+        }
+    };
+    let reads = density.reads();
+    let mut rng = Xorshift::new(5);
+    let bits = |g: &LocalGradient| -> Vec<u64> {
+        [g.x, g.a1, g.a2, g.a11, g.a12, g.a22]
+            .iter()
+            .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+            .collect()
+    };
+    let points = quad.surface_points(&x).unwrap();
+    for (flat, p) in points.iter().enumerate() {
+        let mut g0 = LocalGradient::default();
+        let w0 = density.density(flat, p, Some(&mut g0)).unwrap();
+        let along = [g0.x, g0.a1, g0.a2, g0.a11, g0.a12, g0.a22];
+        for alpha in (0..6).filter(|&a| !reads[a]) {
+            assert_eq!(
+                along[alpha],
+                Vector3::zeros(),
+                "{name}: gradient along field {alpha} at {flat}"
+            );
+            let mut q = *p;
+            let shift = rng.points(1)[0] * 0.5;
+            match alpha {
+                0 => q.x += shift,
+                1 => q.a1 += shift,
+                2 => q.a2 += shift,
+                3 => q.a11 += shift,
+                4 => q.a12 += shift,
+                _ => q.a22 += shift,
+            }
+            let mut g = LocalGradient::default();
+            let w = density.density(flat, &q, Some(&mut g)).unwrap();
+            assert_eq!(
+                w.to_bits(),
+                w0.to_bits(),
+                "{name}: value moved with field {alpha} at {flat}"
+            );
+            assert_eq!(
+                bits(&g),
+                bits(&g0),
+                "{name}: gradient moved with field {alpha} at {flat}"
+            );
+        }
+    }
+    println!(
+        "{name:15} reads {reads:?}: the others checked at {} points",
+        points.len()
+    );
 }
 
 /// A rigidly moved reference state carries no energy and no force.

@@ -524,6 +524,8 @@ observables = [
         assert_eq!(s["complete"], true, "{s}");
         assert!(s["wall_s"].as_f64().unwrap() > 0.0, "{s}");
         assert!(s["steps"].as_u64().unwrap() > 0, "{s}");
+        // An observable costs the runs it reads: here case a, the setting's only case.
+        assert_eq!(s["costs"]["D"].as_f64(), s["wall_s"].as_f64(), "{s}");
         // The check on `a` alone is evaluated at every setting; the one needing `b`
         // (not run by the trade-off) is not.
         assert_eq!(s["verdicts"]["recorded-difference"], "differs", "{s}");
