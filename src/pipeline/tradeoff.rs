@@ -771,7 +771,12 @@ pub fn render(
             out.push(outcome);
             continue;
         }
-        panels[0].legend = true;
+        // The legend on the panel that draws the most settings (a panel of a regime may
+        // draw only the one that disagrees).
+        let fullest = (0..panels.len())
+            .max_by_key(|&i| (panels[i].series.len(), std::cmp::Reverse(i)))
+            .expect("non-empty");
+        panels[fullest].legend = true;
         let cols = panels.len().min(3);
         let rows = panels.len().div_ceil(cols);
         let mut fig = Figure::new(rows, cols)
