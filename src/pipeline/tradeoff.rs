@@ -348,18 +348,26 @@ fn evaluate_observable(e: &Expr, st: &StudyState) -> Value {
     e.eval(&lookup).unwrap_or(Value::Unknown)
 }
 
+/// The cases an observable reads (`case.quantity` references), each once.
+fn cases_read(e: &Expr) -> Vec<String> {
+    let mut cases: Vec<String> = e
+        .refs()
+        .iter()
+        .map(|r| r.split_once('.').map_or(r.as_str(), |(c, _)| c).to_string())
+        .collect();
+    cases.sort_unstable();
+    cases.dedup();
+    cases
+}
+
 /// The observables' values at one setting: `Unknown` for one that reads a failed run
 /// (module documentation), whatever the run left in its quantities.
 fn observable_values(exprs: &[Expr], st: &StudyState) -> Vec<Value> {
-    let failed = |case: &str| st.manifests.get(case).is_some_and(|m| m.status == "failed");
+    let failed = |case: &String| st.manifests.get(case).is_some_and(|m| m.status == "failed");
     exprs
         .iter()
         .map(|e| {
-            let reads_failed = e
-                .refs()
-                .iter()
-                .any(|r| failed(r.split_once('.').map_or(r.as_str(), |(c, _)| c)));
-            if reads_failed {
+            if cases_read(e).iter().any(failed) {
                 Value::Unknown
             } else {
                 evaluate_observable(e, st)
@@ -370,15 +378,11 @@ fn observable_values(exprs: &[Expr], st: &StudyState) -> Vec<Value> {
 
 /// The summed wall seconds of the cached cases that `e` reads.
 fn cases_wall(e: &Expr, st: &StudyState) -> f64 {
-    let mut cases: Vec<&str> = e
-        .refs()
+    cases_read(e)
         .iter()
-        .map(|r| r.split_once('.').map_or(r.as_str(), |(c, _)| c))
-        .filter_map(|c| st.manifests.get_key_value(c).map(|(k, _)| k.as_str()))
-        .collect();
-    cases.sort_unstable();
-    cases.dedup();
-    cases.iter().map(|c| st.manifests[*c].wall_s).sum()
+        .filter_map(|c| st.manifests.get(c))
+        .map(|m| m.wall_s)
+        .sum()
 }
 
 /// Measures every (study, setting) from the loaded states (`states[i]` holds the cases of

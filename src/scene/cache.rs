@@ -196,16 +196,17 @@ pub fn load_or_relax(
     relax: impl FnOnce() -> Result<QuasiSphere, ModelError>,
 ) -> Result<(QuasiSphere, Outcome), SceneError> {
     let path = dir.join(key.file_name());
+    let loaded = |q: QuasiSphere, how: &str| {
+        eprintln!(
+            "reference: quasi-sphere ({:?}, C0 = {}) loaded from {}{how}",
+            key.params.symmetry,
+            key.params.spontaneous_curvature,
+            path.display()
+        );
+        Ok((q, Outcome::Loaded(path.clone())))
+    };
     let reason = match load(&path, key) {
-        Ok(q) => {
-            eprintln!(
-                "reference: quasi-sphere ({:?}, C0 = {}) loaded from {}",
-                key.params.symmetry,
-                key.params.spontaneous_curvature,
-                path.display()
-            );
-            return Ok((q, Outcome::Loaded(path)));
-        }
+        Ok(q) => return loaded(q, ""),
         Err(reason) => reason,
     };
     if reason != "not cached" {
@@ -232,13 +233,7 @@ pub fn load_or_relax(
         }
     };
     if let Ok(q) = load(&path, key) {
-        eprintln!(
-            "reference: quasi-sphere ({:?}, C0 = {}) loaded from {}, relaxed meanwhile by another process",
-            key.params.symmetry,
-            key.params.spontaneous_curvature,
-            path.display()
-        );
-        return Ok((q, Outcome::Loaded(path)));
+        return loaded(q, ", relaxed meanwhile by another process");
     }
     let t = Instant::now();
     let q = relax()?;
