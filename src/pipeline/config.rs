@@ -43,6 +43,9 @@ pub struct Profile {
     pub description: String,
     /// The studies run at this profile (default: all of `[pipeline] studies`).
     pub studies: Option<Vec<String>>,
+    /// A named set of `[numerics]` rules (`[quadratures.NAME]`), merged into `set` when
+    /// the file is read ([`Pipeline::parse`]).
+    pub quadrature: Option<String>,
     /// Overrides of every scene (`"shape.level" = 2`).
     #[serde(default)]
     pub set: toml::Table,
@@ -349,6 +352,12 @@ pub struct PipelineFile {
     pub constants: Constants,
     pub cost: CostModel,
     pub profiles: BTreeMap<String, Profile>,
+    /// `[quadratures.NAME]`: named sets of `[numerics]` keys (`membrane_quadrature_degree
+    /// = 4`, ...) that a profile or a trade-off setting takes with `quadrature = "NAME"`,
+    /// so that the quick profile and the trade-off's settings name one set of rules
+    /// instead of repeating its keys.
+    #[serde(default)]
+    pub quadratures: BTreeMap<String, toml::Table>,
     pub studies: BTreeMap<String, Study>,
     /// The trade-off study (listed as `tradeoff` in `[pipeline] studies`).
     #[serde(default)]
@@ -392,12 +401,76 @@ impl Pipeline {
                 key: "(syntax)".into(),
                 message: e.to_string().trim().replace('\n', " | "),
             })?;
-        let p = Pipeline {
+        let mut p = Pipeline {
             path: path.to_path_buf(),
             file,
         };
+        p.expand_quadratures()?;
         p.check()?;
         Ok(p)
+    }
+
+    /// Merges each `quadrature = "NAME"` of a profile or a trade-off setting into its
+    /// `set` as `"numerics.KEY" = value`. Errors name an unknown set (with the allowed
+    /// names), a key that is not a `[numerics]` key, and a key given both by the set and
+    /// by `set` (one source per value: nothing is silently overridden).
+    fn expand_quadratures(&mut self) -> Result<(), ConfigError> {
+        for (name, q) in &self.file.quadratures {
+            if let Err(e) = q.clone().try_into::<crate::scene::NumericsSection>() {
+                return Err(self.err(
+                    format!("quadratures.{name}"),
+                    format!("not a set of [numerics] keys: {}", e.to_string().trim()),
+                ));
+            }
+        }
+        let mut targets: Vec<(String, Option<String>, toml::Table)> = Vec::new();
+        for (n, prof) in &self.file.profiles {
+            targets.push((
+                format!("profiles.{n}"),
+                prof.quadrature.clone(),
+                prof.set.clone(),
+            ));
+        }
+        if let Some(t) = &self.file.tradeoff {
+            for s in &t.settings {
+                let key = format!("tradeoff.settings.{}", s.name);
+                targets.push((key, s.quadrature.clone(), s.set.clone()));
+            }
+        }
+        let mut merged = Vec::new();
+        for (key, quadrature, mut set) in targets {
+            if let Some(q) = quadrature {
+                let rules = self.file.quadratures.get(&q).ok_or_else(|| {
+                    let allowed: Vec<&str> =
+                        self.file.quadratures.keys().map(String::as_str).collect();
+                    self.err(
+                        format!("{key}.quadrature"),
+                        format!("unknown quadrature {q:?} (allowed: {})", allowed.join(", ")),
+                    )
+                })?;
+                for (k, v) in rules {
+                    let path = format!("numerics.{k}");
+                    if set.contains_key(&path) {
+                        return Err(self.err(
+                            format!("{key}.set.\"{path}\""),
+                            format!("is also given by quadrature {q:?}: give it in one place"),
+                        ));
+                    }
+                    set.insert(path, v.clone());
+                }
+            }
+            merged.push(set);
+        }
+        let mut merged = merged.into_iter();
+        for prof in self.file.profiles.values_mut() {
+            prof.set = merged.next().expect("one set per profile");
+        }
+        if let Some(t) = &mut self.file.tradeoff {
+            for s in &mut t.settings {
+                s.set = merged.next().expect("one set per setting");
+            }
+        }
+        Ok(())
     }
 
     pub(crate) fn err(&self, key: impl Into<String>, message: impl Into<String>) -> ConfigError {

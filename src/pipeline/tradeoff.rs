@@ -67,6 +67,10 @@ pub struct SettingSpec {
     pub name: String,
     /// Shown in the table and beside the points (default: the name).
     pub label: Option<String>,
+    /// A named set of `[numerics]` rules (`[quadratures.NAME]`), merged into `set` when
+    /// the file is read.
+    pub quadrature: Option<String>,
+    #[serde(default)]
     pub set: toml::Table,
 }
 

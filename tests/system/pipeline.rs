@@ -282,6 +282,29 @@ fn bad_pipeline_files_exit_two_naming_the_problem() {
             ),
             "at.other.reason",
         ),
+        // Named quadratures: an unknown name, a key that is not a [numerics] key, a key
+        // given twice.
+        (
+            good.replace(
+                "[profiles.other]\ndescription",
+                "[profiles.other]\nquadrature = \"rough\"\ndescription",
+            ),
+            "unknown quadrature \"rough\"",
+        ),
+        (
+            good.replace(
+                "[profiles.ci]",
+                "[quadratures.rough]\nmembrane_degree = 4\n\n[profiles.ci]",
+            ),
+            "quadratures.rough",
+        ),
+        (
+            good.replace(
+                "[profiles.ci]\ndescription = \"test profile\"\nset = { \"shape.level\" = 1 }",
+                "[quadratures.rough]\nmembrane_quadrature_degree = 4\n\n[profiles.ci]\ndescription = \"test profile\"\nquadrature = \"rough\"\nset = { \"shape.level\" = 1, \"numerics.membrane_quadrature_degree\" = 5 }",
+            ),
+            "give it in one place",
+        ),
     ];
     for (i, (text_, needle)) in cases.iter().enumerate() {
         let dir = tmp(&format!("bad{i}"));
@@ -336,6 +359,43 @@ fn keys_change_with_the_scene() {
     assert_ne!(resolve_study(&p3, "ci", "tiny").unwrap()[0].key, a[0].key);
     // The point's conversion is recorded: Ca = tau R / mu_s.
     assert!((a[0].derived.rate - 0.5 * 2.8206e-6 / 6e-6).abs() < 1e-4);
+}
+
+/// A named quadrature is its keys: `quadrature = "NAME"` gives the cache key of the same
+/// `numerics.*` keys written out in `set`, and a set that spells out the code's defaults
+/// gives the key of a scene without `[numerics]` (checked on the project's `default`).
+#[test]
+fn a_named_quadrature_is_its_keys() {
+    use rbcflow::pipeline::{case::resolve_study, config::Pipeline};
+    let keys = |text: &str| -> Vec<String> {
+        let p = Pipeline::parse(Path::new("pipeline.toml"), text).unwrap();
+        resolve_study(&p, "ci", "tiny")
+            .unwrap()
+            .into_iter()
+            .map(|c| c.key)
+            .collect()
+    };
+    let ci = "[profiles.ci]\ndescription = \"test profile\"\nset = { \"shape.level\" = 1 }";
+    let with = |sets: &str, profile: &str| tiny(false).replace(ci, &format!("{sets}\n{profile}"));
+    let named = with(
+        "[quadratures.rough]\nmembrane_quadrature_degree = 4\nstokes_far_degree = 3\n",
+        "[profiles.ci]\ndescription = \"d\"\nquadrature = \"rough\"\nset = { \"shape.level\" = 1 }",
+    );
+    let spelt = with(
+        "",
+        "[profiles.ci]\ndescription = \"d\"\nset = { \"shape.level\" = 1, \"numerics.membrane_quadrature_degree\" = 4, \"numerics.stokes_far_degree\" = 3 }",
+    );
+    assert_eq!(keys(&named), keys(&spelt));
+    assert_ne!(keys(&named), keys(&tiny(false)));
+    // The project's `default` set is the code's defaults.
+    let project =
+        Pipeline::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("pipeline.toml")).unwrap();
+    let default = toml::to_string(&project.file.quadratures["default"]).unwrap();
+    let defaults = with(
+        &format!("[quadratures.default]\n{default}"),
+        "[profiles.ci]\ndescription = \"d\"\nquadrature = \"default\"\nset = { \"shape.level\" = 1 }",
+    );
+    assert_eq!(keys(&defaults), keys(&tiny(false)));
 }
 
 /// The quasi-sphere cases of `reference-shapes` are the scenes of `tank-treading`: the same
