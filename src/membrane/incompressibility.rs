@@ -76,9 +76,7 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::{
-    check_positive, element_slots, MassMatrix, MembraneError, MembraneQuadrature, Mobility,
-};
+use super::{check_positive, MassMatrix, MembraneError, MembraneQuadrature, Mobility};
 use crate::linalg::{gmres, gmres_preconditioned, CsrMatrix, DenseLu, GmresParams};
 use crate::mesh::Point;
 
@@ -123,11 +121,11 @@ impl Divergence {
             .par_iter()
             .enumerate()
             .map(|(e, row)| {
-                let (idx, slots) = element_slots(row);
+                let (idx, slots) = quad.element_slots(e);
                 let m = idx.len();
                 let mut dense = vec![[0.0f64; 3]; m * m];
                 let mut areas = vec![0.0f64; m];
-                for (k, (q, slots)) in row.iter().zip(&slots).enumerate() {
+                for (k, (q, slots)) in row.iter().zip(slots).enumerate() {
                     let (p, wj) = &pts[quad.offset(e) + k];
                     let b = &q.basis;
                     let metric = p.metric();

@@ -37,8 +37,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::{
-    element_slots, DensityError, GlobalConstraint, LocalGradient, MembraneError,
-    MembraneQuadrature, PointDensity,
+    DensityError, GlobalConstraint, LocalGradient, MembraneError, MembraneQuadrature, PointDensity,
 };
 use crate::linalg::CsrMatrix;
 use crate::mesh::Point;
@@ -170,10 +169,10 @@ pub fn force_jacobian(
         .par_iter()
         .enumerate()
         .map(|(e, row)| {
-            let (idx, all_slots) = element_slots(row);
+            let (idx, all_slots) = quad.element_slots(e);
             let m = idx.len();
             let mut block = vec![0.0; 9 * m * m];
-            for (k, (q, slots)) in row.iter().zip(&all_slots).enumerate() {
+            for (k, (q, slots)) in row.iter().zip(all_slots).enumerate() {
                 let b = &q.basis;
                 let p = pts[quad.offset(e) + k];
                 let h = point_hessian(&weighted, quad.offset(e) + k, &p).map_err(|d| {

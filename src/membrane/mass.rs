@@ -12,7 +12,7 @@
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
-use super::{element_slots, MembraneError, MembraneQuadrature};
+use super::{MembraneError, MembraneQuadrature};
 use crate::linalg::{CsrMatrix, SparseCholesky};
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
@@ -27,22 +27,22 @@ pub struct MassMatrix {
 /// Dense blocks of `sum_q w_q J_q a_k(q) N_i N_j` per element, `K` weights at once
 /// (`[a_0, .., a_K-1] = weight(flat, point)`, flat order of `pts`): the element's control
 /// points and, row-major over their pairs, the `K` values.
-type ElementBlock<const K: usize> = (Vec<usize>, Vec<[f64; K]>);
+type ElementBlock<'a, const K: usize> = (&'a [usize], Vec<[f64; K]>);
 
-fn element_blocks<const K: usize>(
-    quad: &MembraneQuadrature,
+fn element_blocks<'a, const K: usize>(
+    quad: &'a MembraneQuadrature,
     pts: &[(SurfacePoint, f64)],
     weight: impl Fn(usize, &SurfacePoint) -> [f64; K] + Sync,
-) -> Vec<ElementBlock<K>> {
+) -> Vec<ElementBlock<'a, K>> {
     quad.tabulation()
         .elements
         .par_iter()
         .enumerate()
         .map(|(e, row)| {
-            let (idx, slots) = element_slots(row);
+            let (idx, slots) = quad.element_slots(e);
             let m = idx.len();
             let mut dense = vec![[0.0; K]; m * m];
-            for (k, (q, slots)) in row.iter().zip(&slots).enumerate() {
+            for (k, (q, slots)) in row.iter().zip(slots).enumerate() {
                 let flat = quad.offset(e) + k;
                 let (p, wj) = &pts[flat];
                 let a = weight(flat, p);

@@ -47,7 +47,7 @@ pub mod incompressibility;
 pub mod jacobian;
 pub mod mass;
 pub mod mobility;
-mod points_memo;
+mod net_memo;
 pub mod reference_map;
 pub mod sliding;
 
@@ -181,8 +181,16 @@ pub struct MembraneQuadrature {
     tab: Tabulation,
     offsets: Vec<usize>,
     n_control: usize,
-    memo: points_memo::PointsMemo,
+    /// Per element: its control points (local order) and, per quadrature point, the
+    /// local slots of its basis indices ([`element_slots`]), computed once.
+    slots: Vec<ElementSlots>,
+    points: net_memo::NetMemo<Vec<SurfacePoint>>,
+    mass: net_memo::NetMemo<MassMatrix>,
 }
+
+/// An element's control points in local order, and per quadrature point the local slot of
+/// each basis index.
+type ElementSlots = (Vec<usize>, Vec<Vec<usize>>);
 
 impl MembraneQuadrature {
     /// Tabulates `surface` with `params`.
@@ -193,17 +201,27 @@ impl MembraneQuadrature {
         for row in &tab.elements {
             offsets.push(offsets.last().unwrap() + row.len());
         }
+        let slots = tab.elements.iter().map(|row| element_slots(row)).collect();
         Ok(Arc::new(Self {
             tab,
             offsets,
             n_control: surface.n_control_points(),
-            memo: Default::default(),
+            slots,
+            points: Default::default(),
+            mass: Default::default(),
         }))
     }
 
     /// The tabulation.
     pub fn tabulation(&self) -> &Tabulation {
         &self.tab
+    }
+
+    /// Element `e`'s control points in local order, and per quadrature point the local
+    /// slot of each of its basis indices.
+    pub(crate) fn element_slots(&self, e: usize) -> (&[usize], &[Vec<usize>]) {
+        let (idx, slots) = &self.slots[e];
+        (idx, slots)
     }
 
     /// Number of control points.
@@ -246,10 +264,27 @@ impl MembraneQuadrature {
 
     /// The surface points `x, a_1, a_2, a_11, a_12, a_22` of `ctrl` at every quadrature
     /// point, flat order, from a memo of the last few control nets (exact: a hit needs
-    /// the same control points bit for bit; [`points_memo`]).
+    /// the same control points bit for bit; [`net_memo`]).
     pub fn surface_points(&self, ctrl: &[Point]) -> Result<Arc<Vec<SurfacePoint>>, MembraneError> {
         self.check_ctrl(ctrl)?;
-        Ok(self.memo.points(&self.tab, ctrl))
+        self.points.get_or_try_insert(ctrl, || {
+            let rows: Vec<Vec<SurfacePoint>> = self
+                .tab
+                .elements
+                .par_iter()
+                .map(|row| row.iter().map(|q| q.basis.point(ctrl)).collect())
+                .collect();
+            Ok(rows.into_iter().flatten().collect())
+        })
+    }
+
+    /// The assembled and factorised mass matrix of the surface `ctrl`
+    /// ([`MassMatrix::new`]), from a memo of the last few control nets (exact, as
+    /// [`Self::surface_points`]).
+    pub fn mass_matrix(&self, ctrl: &[Point]) -> Result<Arc<MassMatrix>, MembraneError> {
+        self.check_ctrl(ctrl)?;
+        self.mass
+            .get_or_try_insert(ctrl, || MassMatrix::new(self, ctrl))
     }
 
     /// Surface points at every quadrature point, with `weight * |a1 x a2|`, flat order.
@@ -316,7 +351,7 @@ impl MembraneQuadrature {
 /// The control points of an element's quadrature points, in order of first appearance,
 /// and each point's basis indices as positions in that list ([`local_slots`]): the layout
 /// of an element's dense block.
-pub(crate) fn element_slots(row: &[crate::tabulate::QuadPoint]) -> (Vec<usize>, Vec<Vec<usize>>) {
+fn element_slots(row: &[crate::tabulate::QuadPoint]) -> (Vec<usize>, Vec<Vec<usize>>) {
     let mut idx: Vec<usize> = Vec::new();
     let slots = row
         .iter()
@@ -402,7 +437,8 @@ pub fn assemble(
         quad.check_field("gradient output", g)?;
     }
     let want_grad = gradient.is_some();
-    type ElementResult = (f64, Vec<usize>, Vec<Point>);
+    /// Energy, element, gradient over the element's control points.
+    type ElementResult = (f64, usize, Vec<Point>);
     let per_element: Vec<Result<ElementResult, MembraneError>> = quad
         .tab
         .elements
@@ -410,8 +446,12 @@ pub fn assemble(
         .enumerate()
         .map(|(e, row)| {
             let mut energy = 0.0;
-            let mut idx: Vec<usize> = Vec::new();
-            let mut acc: Vec<Point> = Vec::new();
+            let (idx, all_slots) = quad.element_slots(e);
+            let mut acc: Vec<Point> = if want_grad {
+                vec![Point::zeros(); idx.len()]
+            } else {
+                Vec::new()
+            };
             let mut g = LocalGradient::default();
             for (k, q) in row.iter().enumerate() {
                 let flat = quad.offsets[e] + k;
@@ -443,9 +483,7 @@ pub fn assemble(
                 energy += q.weight * phi;
                 if want_grad {
                     let b = &q.basis;
-                    let slots = local_slots(&mut idx, &b.indices);
-                    acc.resize(idx.len(), Point::zeros());
-                    for (m, &slot) in slots.iter().enumerate() {
+                    for (m, &slot) in all_slots[k].iter().enumerate() {
                         acc[slot] += q.weight
                             * (g.x * b.value[m]
                                 + g.a1 * b.d1[0][m]
@@ -456,7 +494,7 @@ pub fn assemble(
                     }
                 }
             }
-            Ok((energy, idx, acc))
+            Ok((energy, e, acc))
         })
         .collect();
     let mut total = 0.0;
@@ -465,7 +503,8 @@ pub fn assemble(
         o.iter_mut().for_each(|v| *v = Point::zeros());
     }
     for r in per_element {
-        let (en, idx, acc) = r?;
+        let (en, e, acc) = r?;
+        let (idx, _) = quad.element_slots(e);
         total += en;
         if let Some(o) = out.as_deref_mut() {
             for (i, a) in idx.iter().zip(&acc) {

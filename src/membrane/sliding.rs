@@ -93,7 +93,7 @@ use std::sync::{Arc, OnceLock};
 use rayon::prelude::*;
 
 use super::mass::weighted_masses;
-use super::{element_slots, MassMatrix, MembraneError, MembraneQuadrature};
+use super::{MassMatrix, MembraneError, MembraneQuadrature};
 use crate::linalg::{gmres_preconditioned, CsrMatrix, DenseLu, DenseMatrix, GmresParams};
 use crate::mesh::Point;
 use crate::surface::SurfacePoint;
@@ -362,11 +362,11 @@ impl Sliding {
             .par_iter()
             .enumerate()
             .map(|(e, row)| {
-                let (idx, slots) = element_slots(row);
+                let (idx, slots) = self.quad.element_slots(e);
                 let m = idx.len();
                 let mut big = vec![0.0; 9 * m * m];
                 let mut small = vec![0.0; 3 * m * m];
-                for (k, (q, slots)) in row.iter().zip(&slots).enumerate() {
+                for (k, (q, slots)) in row.iter().zip(slots).enumerate() {
                     let (sp, wj) = &pts[self.quad.offset(e) + k];
                     let w = wj / sp.jacobian();
                     let nrm = sp.normal();

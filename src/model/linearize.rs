@@ -146,7 +146,7 @@ impl Model {
             .map(|t| t.jacobian)
             .collect();
         let h = force_jacobian(&self.quad, &terms, x)?;
-        let mass = Arc::new(MassMatrix::new(&self.quad, x)?);
+        let mass = self.quad.mass_matrix(x)?;
         let lambda = self.params.viscosity_ratio;
         let assembled;
         let op = match operator {
@@ -326,7 +326,7 @@ impl Model {
         let w = 3 * x.len();
         let mut jac = vec![0.0; w * w];
         if self.params.kind.is_double_layer() && self.params.sliding {
-            let mass = std::sync::Arc::new(MassMatrix::new(&self.quad, x)?);
+            let mass = self.quad.mass_matrix(x)?;
             self.add_sliding(&mut jac, x, &mass)?;
         }
         Ok(jac)

@@ -50,9 +50,8 @@ use thiserror::Error;
 
 use crate::membrane::incompressibility::TensionReport;
 use crate::membrane::{
-    AreaConstraint, Helfrich, Hyperelastic, HyperelasticLaw, MassMatrix, MechanicsParams,
-    MembraneEnergy, MembraneError, MembraneQuadrature, ReferenceMap, Sliding, TensionParams,
-    TensionSolver,
+    AreaConstraint, Helfrich, Hyperelastic, HyperelasticLaw, MechanicsParams, MembraneEnergy,
+    MembraneError, MembraneQuadrature, ReferenceMap, Sliding, TensionParams, TensionSolver,
 };
 use crate::mesh::Point;
 use crate::shapes::{ShapeError, ShapeKind, ShapeSpec};
@@ -837,7 +836,7 @@ impl Model {
         let x = &state.positions;
         let n = self.quad.n_control();
         self.quad.check_ctrl(x)?;
-        let mass = Arc::new(MassMatrix::new(&self.quad, x)?);
+        let mass = self.quad.mass_matrix(x)?;
         let mut tmp = vec![Point::zeros(); n];
         let mut f_bl = vec![Point::zeros(); n];
         let mut energies = Energies::default();
