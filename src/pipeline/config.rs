@@ -415,60 +415,58 @@ impl Pipeline {
     /// names), a key that is not a `[numerics]` key, and a key given both by the set and
     /// by `set` (one source per value: nothing is silently overridden).
     fn expand_quadratures(&mut self) -> Result<(), ConfigError> {
-        for (name, q) in &self.file.quadratures {
+        let file = self.path.display().to_string();
+        let err = |key: String, message: String| ConfigError {
+            file: file.clone(),
+            key,
+            message,
+        };
+        let PipelineFile {
+            quadratures,
+            profiles,
+            tradeoff,
+            ..
+        } = &mut self.file;
+        for (name, q) in quadratures.iter() {
             if let Err(e) = q.clone().try_into::<crate::scene::NumericsSection>() {
-                return Err(self.err(
+                return Err(err(
                     format!("quadratures.{name}"),
                     format!("not a set of [numerics] keys: {}", e.to_string().trim()),
                 ));
             }
         }
-        let mut targets: Vec<(String, Option<String>, toml::Table)> = Vec::new();
-        for (n, prof) in &self.file.profiles {
-            targets.push((
-                format!("profiles.{n}"),
-                prof.quadrature.clone(),
-                prof.set.clone(),
-            ));
-        }
-        if let Some(t) = &self.file.tradeoff {
-            for s in &t.settings {
-                let key = format!("tradeoff.settings.{}", s.name);
-                targets.push((key, s.quadrature.clone(), s.set.clone()));
-            }
-        }
-        let mut merged = Vec::new();
-        for (key, quadrature, mut set) in targets {
-            if let Some(q) = quadrature {
-                let rules = self.file.quadratures.get(&q).ok_or_else(|| {
-                    let allowed: Vec<&str> =
-                        self.file.quadratures.keys().map(String::as_str).collect();
-                    self.err(
-                        format!("{key}.quadrature"),
-                        format!("unknown quadrature {q:?} (allowed: {})", allowed.join(", ")),
-                    )
-                })?;
-                for (k, v) in rules {
-                    let path = format!("numerics.{k}");
-                    if set.contains_key(&path) {
-                        return Err(self.err(
-                            format!("{key}.set.\"{path}\""),
-                            format!("is also given by quadrature {q:?}: give it in one place"),
-                        ));
-                    }
-                    set.insert(path, v.clone());
+        let merge = |key: String, quadrature: &Option<String>, set: &mut toml::Table| {
+            let Some(q) = quadrature else {
+                return Ok(());
+            };
+            let rules = quadratures.get(q).ok_or_else(|| {
+                let allowed: Vec<&str> = quadratures.keys().map(String::as_str).collect();
+                err(
+                    format!("{key}.quadrature"),
+                    format!("unknown quadrature {q:?} (allowed: {})", allowed.join(", ")),
+                )
+            })?;
+            for (k, v) in rules {
+                let path = format!("numerics.{k}");
+                if set.contains_key(&path) {
+                    return Err(err(
+                        format!("{key}.set.\"{path}\""),
+                        format!("is also given by quadrature {q:?}: give it in one place"),
+                    ));
                 }
+                set.insert(path, v.clone());
             }
-            merged.push(set);
+            Ok(())
+        };
+        for (n, prof) in profiles.iter_mut() {
+            merge(format!("profiles.{n}"), &prof.quadrature, &mut prof.set)?;
         }
-        let mut merged = merged.into_iter();
-        for prof in self.file.profiles.values_mut() {
-            prof.set = merged.next().expect("one set per profile");
-        }
-        if let Some(t) = &mut self.file.tradeoff {
-            for s in &mut t.settings {
-                s.set = merged.next().expect("one set per setting");
-            }
+        for s in tradeoff.iter_mut().flat_map(|t| t.settings.iter_mut()) {
+            merge(
+                format!("tradeoff.settings.{}", s.name),
+                &s.quadrature,
+                &mut s.set,
+            )?;
         }
         Ok(())
     }
