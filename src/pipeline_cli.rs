@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use rbcflow::pipeline::figures::FigureOutcome;
 use rbcflow::pipeline::store::{Store, Tally, Transfer};
 use rbcflow::pipeline::{self, cache::Cache, config::Pipeline, Options, Outcome};
 
@@ -194,17 +195,26 @@ pub fn archive(a: ArchiveArgs) -> Result {
     Ok(())
 }
 
+/// Says why a figure was not drawn (nothing when it was), and which of its earlier files
+/// were removed.
+fn say_not_drawn(f: &FigureOutcome) {
+    if !f.missing.is_empty() {
+        eprintln!(
+            "figure {}: not drawn, cases missing from the cache: {}",
+            f.id,
+            f.missing.join(", ")
+        );
+    } else if let Some(e) = &f.error {
+        eprintln!("figure {}: not drawn: {e}", f.id);
+    }
+    for r in &f.removed {
+        eprintln!("figure {}: removed the earlier {}", f.id, r.display());
+    }
+}
+
 fn summarise(o: &Options, out: &Outcome, report: bool) -> Result {
     for f in &out.figures {
-        if !f.missing.is_empty() {
-            eprintln!(
-                "figure {}: not drawn, cases missing from the cache: {}",
-                f.id,
-                f.missing.join(", ")
-            );
-        } else if let Some(e) = &f.error {
-            eprintln!("figure {}: not drawn: {e}", f.id);
-        }
+        say_not_drawn(f);
     }
     for r in &out.rows {
         if r.verdict == "skipped" {
@@ -264,14 +274,8 @@ pub fn figures(a: RunArgs) -> Result {
     let (p, o) = setup(&a.common, 1, false, a.figures)?;
     let out = pipeline::figures(&p, &o)?;
     for f in &out.figures {
-        if !f.missing.is_empty() {
-            eprintln!(
-                "figure {}: not drawn, cases missing from the cache: {}",
-                f.id,
-                f.missing.join(", ")
-            );
-        } else if let Some(e) = &f.error {
-            eprintln!("figure {}: not drawn: {e}", f.id);
+        if f.files.is_empty() {
+            say_not_drawn(f);
         } else {
             println!(
                 "figure {}: {}",

@@ -29,6 +29,27 @@ pub struct FigureOutcome {
     pub missing: Vec<String>,
     /// Why it could not be drawn otherwise.
     pub error: Option<String>,
+    /// When not drawn: the figure's files left in the folder by an earlier render, now
+    /// removed, so that the folder holds exactly what the report shows.
+    pub removed: Vec<PathBuf>,
+}
+
+/// For every figure of `figures` that was not drawn, removes `dir/ID.png` and `dir/ID.svg`
+/// left by an earlier render (recorded in its `removed`); a file that cannot be removed is
+/// an error naming it.
+pub fn remove_stale(figures: &mut [FigureOutcome], dir: &Path) -> std::io::Result<()> {
+    for f in figures.iter_mut().filter(|f| f.files.is_empty()) {
+        for ext in ["png", "svg"] {
+            let path = dir.join(format!("{}.{ext}", f.id));
+            if path.exists() {
+                std::fs::remove_file(&path).map_err(|e| {
+                    std::io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+                })?;
+                f.removed.push(path);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The paper's colour of a model kind.
@@ -87,6 +108,7 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
         caption: spec.caption.clone(),
         files: Vec::new(),
         missing: Vec::new(),
+        removed: Vec::new(),
         error: None,
     };
     // Every case the figure draws, once.

@@ -730,6 +730,12 @@ fn evaluate_all(
         figs.extend(f);
         states.push(st);
     }
+    if draw {
+        figures::remove_stale(&mut figs, &o.figures).map_err(|e| PipelineError::Io {
+            path: o.figures.display().to_string(),
+            message: format!("cannot remove a figure no longer drawn: {e}"),
+        })?;
+    }
     Ok((
         Outcome {
             rows,
@@ -790,6 +796,7 @@ fn other_figures(p: &Pipeline, dir: &Path) -> Vec<FigureOutcome> {
                 Vec::new()
             },
             missing: Vec::new(),
+            removed: Vec::new(),
             error: r.err().map(|e| e.to_string()),
         });
     }

@@ -63,6 +63,7 @@ pub fn render(spec: &PerfSpec, base: &Path, dir: &Path) -> FigureOutcome {
         ),
         files: Vec::new(),
         missing: Vec::new(),
+        removed: Vec::new(),
         error: None,
     };
     let path = base.join(&spec.records);

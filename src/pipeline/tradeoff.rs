@@ -692,6 +692,7 @@ pub fn render(
             // Drawn with the settings that are complete; the others are named in the caption
             // (a trade-off fills in setting by setting).
             missing: Vec::new(),
+            removed: Vec::new(),
             error: None,
         };
         let pending: Vec<&str> = st

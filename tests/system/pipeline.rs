@@ -168,6 +168,19 @@ fn run_then_cached_rerun_figures_and_checks() {
         "{}",
         text(&l)
     );
+
+    // A figure that can no longer be drawn (its cases gone) does not stay behind from the
+    // earlier render: its files are removed, and the command says so.
+    std::fs::rename(env.dir.join("cache"), env.dir.join("cache-aside")).unwrap();
+    let f3 = env.run(&["figures"]);
+    assert!(f3.status.success(), "{}", text(&f3));
+    assert!(!figs.join("fig99.png").exists() && !figs.join("fig99.svg").exists());
+    let err = String::from_utf8_lossy(&f3.stderr);
+    assert!(
+        err.contains("cases missing from the cache: a, b") && err.contains("removed the earlier"),
+        "{}",
+        text(&f3)
+    );
 }
 
 #[test]
