@@ -342,6 +342,11 @@ pub struct CostModel {
     /// number of steps is about `|rate| end / strain_per_step`, capped below by
     /// `end / max_step`).
     pub strain_per_step: f64,
+    /// `[cost.quadrature_factor.NAME]`: by level, the per-step cost of a case run with the
+    /// named quadrature (`[quadratures.NAME]`, every key equal) relative to
+    /// `seconds_per_step`, which is measured with the default rules.
+    #[serde(default)]
+    pub quadrature_factor: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
 /// A parsed `pipeline.toml`.
@@ -549,6 +554,23 @@ impl Pipeline {
                     return Err(self.err(
                         format!("cost.seconds_per_step.{lvl}.{k}"),
                         format!("{v} (allowed: > 0)"),
+                    ));
+                }
+            }
+        }
+        for (q, m) in &f.cost.quadrature_factor {
+            if !f.quadratures.contains_key(q) {
+                let allowed: Vec<&str> = f.quadratures.keys().map(String::as_str).collect();
+                return Err(self.err(
+                    format!("cost.quadrature_factor.{q}"),
+                    format!("unknown quadrature {q:?} (allowed: {})", allowed.join(", ")),
+                ));
+            }
+            for (lvl, v) in m {
+                if !(v.is_finite() && *v > 0.0) {
+                    return Err(self.err(
+                        format!("cost.quadrature_factor.{q}.{lvl}"),
+                        format!("{v} (allowed: finite, > 0)"),
                     ));
                 }
             }

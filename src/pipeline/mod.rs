@@ -131,16 +131,33 @@ fn study_title(p: &Pipeline, name: &str) -> Result<String, ConfigError> {
 }
 
 /// Estimated wall seconds of `case` from the cost model (`None`: no figure for its level
-/// and model).
+/// and model): seconds per step of its level and model, times the factor of its named
+/// quadrature at that level when `[cost.quadrature_factor]` gives one, times the steps.
 pub fn estimate_seconds(p: &Pipeline, case: &CaseDef) -> Option<f64> {
     let cost = &p.file.cost;
     let level = case.resolved.shape.level.to_string();
     let kind = format!("{:?}", case.resolved.model.kind);
     let per_step = *cost.seconds_per_step.get(&level)?.get(&model_name(&kind))?;
+    let factor = cost
+        .quadrature_factor
+        .iter()
+        .find(|(q, _)| runs_quadrature(p, case, q))
+        .and_then(|(_, by_level)| by_level.get(&level).copied())
+        .unwrap_or(1.0);
     let end = case.resolved.end;
     let steps = (end / case.resolved.steps.max_step)
         .max(case.resolved_rate().abs() * end / cost.strain_per_step);
-    Some(per_step * steps)
+    Some(per_step * factor * steps)
+}
+
+/// Whether `case`'s scene gives every key of the named quadrature `q` its value.
+fn runs_quadrature(p: &Pipeline, case: &CaseDef, q: &str) -> bool {
+    let numerics = case.table.get("numerics").and_then(|n| n.as_table());
+    p.file.quadratures.get(q).is_some_and(|rules| {
+        rules
+            .iter()
+            .all(|(k, v)| numerics.and_then(|n| n.get(k)) == Some(v))
+    })
 }
 
 fn model_name(debug: &str) -> String {

@@ -295,8 +295,15 @@ fn bad_pipeline_files_exit_two_naming_the_problem() {
             ),
             "at.other.reason",
         ),
-        // Named quadratures: an unknown name, a key that is not a [numerics] key, a key
-        // given twice.
+        // Named quadratures: an unknown name (in a profile, in the cost model), a key that
+        // is not a [numerics] key, a key given twice.
+        (
+            good.replace(
+                "capsule = 0.01",
+                "capsule = 0.01\n[cost.quadrature_factor.rough]\n2 = 0.5",
+            ),
+            "cost.quadrature_factor.rough",
+        ),
         (
             good.replace(
                 "[profiles.other]\ndescription",
@@ -395,11 +402,27 @@ fn a_named_quadrature_is_its_keys() {
         "[profiles.ci]\ndescription = \"d\"\nquadrature = \"rough\"\nset = { \"shape.level\" = 1 }",
     );
     let spelt = with(
-        "",
+        "[quadratures.rough]\nmembrane_quadrature_degree = 4\nstokes_far_degree = 3\n",
         "[profiles.ci]\ndescription = \"d\"\nset = { \"shape.level\" = 1, \"numerics.membrane_quadrature_degree\" = 4, \"numerics.stokes_far_degree\" = 3 }",
     );
     assert_eq!(keys(&named), keys(&spelt));
     assert_ne!(keys(&named), keys(&tiny(false)));
+    // The cost model's factor of a named quadrature applies to the cases that run it (by
+    // their values, however they were set), at its level.
+    let estimate = |text: &str| -> f64 {
+        let p = Pipeline::parse(Path::new("pipeline.toml"), text).unwrap();
+        let c = &resolve_study(&p, "ci", "tiny").unwrap()[0];
+        rbcflow::pipeline::estimate_seconds(&p, c).unwrap()
+    };
+    let factor = "capsule = 0.01\n[cost.quadrature_factor.rough]\n1 = 0.25";
+    let with_factor = |t: &str| t.replace("capsule = 0.01", factor);
+    let base = estimate(&tiny(false));
+    assert!((estimate(&with_factor(&named)) - 0.25 * base).abs() < 1e-12 * base);
+    assert!((estimate(&with_factor(&spelt)) - 0.25 * base).abs() < 1e-12 * base);
+    assert!(
+        (estimate(&named) - base).abs() < 1e-12 * base,
+        "no factor given"
+    );
     // The project's `default` set is the code's defaults.
     let project =
         Pipeline::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("pipeline.toml")).unwrap();
