@@ -88,11 +88,8 @@ mod tests {
     use crate::mesh::Point;
     use crate::shapes::{Axis, ShapeKind, ShapeSpec};
 
-    /// Every answer of the points memo is what the basis gives directly, to the bit: for nets
-    /// asked in turn (hits), after more nets than it keeps (evictions), and for a net one
-    /// bit away from a kept one (a miss, not a near-hit).
-    #[test]
-    fn memoised_points_are_the_basis_sums_to_the_bit() {
+    /// The level-1 biconcave control net and its membrane quadrature.
+    fn fixture() -> (Vec<Point>, std::sync::Arc<MembraneQuadrature>) {
         let shape = ShapeSpec {
             kind: ShapeKind::Biconcave,
             axis: Axis::Z,
@@ -101,7 +98,22 @@ mod tests {
         .build()
         .unwrap();
         let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default()).unwrap();
-        let net = |s: f64| -> Vec<Point> { shape.control.iter().map(|p| p * s).collect() };
+        (shape.control, quad)
+    }
+
+    /// Six nets, `control` scaled by 1.0, 1.1, ..., 1.5: more than the memo keeps.
+    fn scaled_nets(control: &[Point]) -> Vec<Vec<Point>> {
+        (0..6)
+            .map(|k| control.iter().map(|p| p * (1.0 + 0.1 * k as f64)).collect())
+            .collect()
+    }
+
+    /// Every answer of the points memo is what the basis gives directly, to the bit: for nets
+    /// asked in turn (hits), after more nets than it keeps (evictions), and for a net one
+    /// bit away from a kept one (a miss, not a near-hit).
+    #[test]
+    fn memoised_points_are_the_basis_sums_to_the_bit() {
+        let (control, quad) = fixture();
         let direct = |ctrl: &[Point]| -> Vec<[u64; 18]> {
             let tab = quad.tabulation();
             tab.elements
@@ -117,7 +129,7 @@ mod tests {
                 .map(bits)
                 .collect()
         };
-        let nets: Vec<Vec<Point>> = (0..6).map(|k| net(1.0 + 0.1 * k as f64)).collect();
+        let nets = scaled_nets(&control);
         for round in 0..2 {
             for (k, c) in nets.iter().enumerate() {
                 assert_eq!(memo(c), direct(c), "net {k}, round {round}");
@@ -137,16 +149,8 @@ mod tests {
     #[test]
     fn memoised_mass_matrix_is_the_assembled_one_to_the_bit() {
         use crate::membrane::MassMatrix;
-        let shape = ShapeSpec {
-            kind: ShapeKind::Biconcave,
-            axis: Axis::Z,
-            level: 1,
-        }
-        .build()
-        .unwrap();
-        let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default()).unwrap();
-        let net = |s: f64| -> Vec<Point> { shape.control.iter().map(|p| p * s).collect() };
-        let rhs: Vec<Point> = (0..shape.control.len())
+        let (control, quad) = fixture();
+        let rhs: Vec<Point> = (0..control.len())
             .map(|i| Point::new(1.0, i as f64, -0.5))
             .collect();
         let fingerprint = |m: &MassMatrix| -> Vec<u64> {
@@ -164,7 +168,7 @@ mod tests {
             );
             v
         };
-        let nets: Vec<Vec<Point>> = (0..6).map(|k| net(1.0 + 0.1 * k as f64)).collect();
+        let nets = scaled_nets(&control);
         let fresh: Vec<Vec<u64>> = nets
             .iter()
             .map(|c| fingerprint(&MassMatrix::new(&quad, c).unwrap()))
