@@ -231,7 +231,8 @@ fn explicit_range(range: Option<(f64, f64)>, scale: Scale) -> Result<Option<(f64
 }
 
 /// The corner whose legend-sized patch covers the fewest data samples (points and
-/// points along the lines), preferring upper right, upper left, lower right, lower left.
+/// points along the lines) and no reference-line label if a corner can avoid them all,
+/// preferring upper right, upper left, lower right, lower left.
 fn legend_corner(
     panel: &Panel,
     scales: (Scale, Scale),
@@ -272,16 +273,45 @@ fn legend_corner(
             }
         }
     }
+    // The labels of the reference lines, in unit coordinates along their extent (a
+    // vertical line's at its top, beside the line, on its left near the right edge; a
+    // horizontal line's at its right end, leftwards): a corner that would hide one loses
+    // to any corner that hides only data.
+    let mut labels_at: Vec<(f64, f64)> = Vec::new();
+    for r in &panel.ref_lines {
+        let Some(label) = &r.label else { continue };
+        let (range, scale) = if r.vertical {
+            (x, scales.0)
+        } else {
+            (y, scales.1)
+        };
+        if !(r.at.is_finite() && r.at >= range.0 && r.at <= range.1) {
+            continue;
+        }
+        let at = unit(r.at, range, scale);
+        let wl = (layout::text_width(label, text::REF_LABEL) + 8) as f64 / plot.0.max(1) as f64;
+        let (from, to) = match (r.vertical, at > 0.75) {
+            (true, true) => (at - wl, at),
+            (true, false) => (at, at + wl),
+            (false, _) => (1.0 - wl, 1.0),
+        };
+        for k in 0..=8 {
+            let t = from + (to - from) * k as f64 / 8.0;
+            labels_at.push(if r.vertical { (t, 1.0) } else { (t, at) });
+        }
+    }
     let count = |right: bool, upper: bool| {
-        samples
+        let inside = |u: f64, v: f64| {
+            let in_x = if right { u >= 1.0 - fw } else { u <= fw };
+            let in_y = if upper { v >= 1.0 - fh } else { v <= fh };
+            in_x && in_y
+        };
+        let data = samples
             .iter()
-            .filter(|&&(a, b)| {
-                let (u, v) = (unit(a, x, scales.0), unit(b, y, scales.1));
-                let in_x = if right { u >= 1.0 - fw } else { u <= fw };
-                let in_y = if upper { v >= 1.0 - fh } else { v <= fh };
-                in_x && in_y
-            })
-            .count()
+            .filter(|&&(a, b)| inside(unit(a, x, scales.0), unit(b, y, scales.1)))
+            .count();
+        let hidden = labels_at.iter().filter(|&&(u, v)| inside(u, v)).count();
+        data + hidden * (samples.len() + 1)
     };
     [
         (Corner::UpperRight, count(true, true)),

@@ -521,3 +521,28 @@ fn open_points_are_rings_around_the_data_point() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// The legend does not hide a reference line's label: with the data along the bottom it
+/// goes to the upper right, unless a labelled vertical line near the right edge puts its
+/// label there, and then to the upper left.
+#[test]
+fn the_legend_keeps_clear_of_a_reference_label() {
+    use super::plan::Corner;
+    let low: Vec<(f64, f64)> = (0..=50).map(|i| (i as f64 / 50.0, 0.05)).collect();
+    let panel = Panel::new(
+        Axis::linear("x").range(0.0, 1.0),
+        Axis::linear("y").range(0.0, 1.0),
+    )
+    .series(Series::line(colors::CAPSULE, low).label("data"))
+    .legend(true);
+    let corner =
+        |p: &Panel| FigurePlan::new(&Figure::single(p.clone())).unwrap().panels[0].legend_corner;
+    assert_eq!(corner(&panel), Corner::UpperRight);
+    let labelled = panel
+        .clone()
+        .ref_line(RefLine::vertical(0.9, colors::GREY).label("reference"));
+    assert_eq!(corner(&labelled), Corner::UpperLeft);
+    // Unlabelled, the line hides nothing.
+    let bare = panel.ref_line(RefLine::vertical(0.9, colors::GREY));
+    assert_eq!(corner(&bare), Corner::UpperRight);
+}
