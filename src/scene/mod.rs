@@ -293,6 +293,10 @@ pub struct TimeSection {
     /// Accepted steps between Jacobian updates of the linearly implicit scheme (default 4).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jacobian_every: Option<i64>,
+    /// Project every accepted step onto the initial volume (linearly implicit scheme only;
+    /// default false; [`crate::sim::StepParams::volume_projection`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub volume_projection: Option<bool>,
 }
 
 /// `[output]`.
@@ -845,7 +849,14 @@ impl Scene {
             max_steps: d.max_steps,
             scheme: t.scheme.unwrap_or(d.scheme),
             jacobian_every: d.jacobian_every,
+            volume_projection: t.volume_projection.unwrap_or(d.volume_projection),
         };
+        if steps.volume_projection && steps.scheme != Scheme::LinearlyImplicit {
+            return Err(SceneError::Inconsistent {
+                key: "time.volume_projection".into(),
+                message: "true needs time.scheme = \"linearly-implicit\" (the explicit scheme's error estimate uses the evaluation at the unprojected state)".into(),
+            });
+        }
         if let Some(n) = t.jacobian_every {
             if !(1..=1_000_000).contains(&n) {
                 return Err(out_of_range("time.jacobian_every", n, "1..=1000000"));

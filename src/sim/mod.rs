@@ -35,10 +35,27 @@
 //! edge: no control point moves more than a fraction `cfl` of it per step), and clipped to
 //! land exactly on output times.
 //!
+//! # Volume projection (`volume_projection`, linearly implicit scheme)
+//!
+//! The enclosed volume is an invariant of the exact flow (the velocity of an incompressible
+//! interior has no flux), but not of a time scheme: the local errors of the steps move it,
+//! and since nothing restores it these add up (shape errors are damped by the membrane's
+//! elasticity, a volume error is not). Projected, each accepted `y_{n+1}` is moved by
+//! `mu dV/dy` onto `V = V0` before its evaluation (the standard projection of Hairer,
+//! Lubich & Wanner, *Geometric Numerical Integration*, IV.4: the smallest change of `y`
+//! that restores the invariant; it keeps the order of the scheme). The flux of the computed
+//! velocities, the boundary-integral solution's own error, is then measured on its own:
+//! `volume_flux = int (1/V0) (dV/dy . F) dt` (trapezoidal over the steps), and the volume
+//! limit applies to it; `volume_projected` sums the corrections (`StepStats`). Measured at
+//! N = 3 (docs/design.md, "Where an N = 3 run's volume goes"): the transition capsule at
+//! tolerance 1e-3 loses 1.2 % of its volume per flip to the time scheme (its velocities'
+//! own flux is 5e-6 per t*), and stops on the 5 % limit at t* = 346.
+//!
 //! # Failure
 //!
 //! A run stops with [`SimError::Diverged`] naming time, step and quantity when a velocity
-//! or position is not finite, when `|V/V0 - 1|` or `|A/A0 - 1|` exceeds its limit, or with
+//! or position is not finite, when `|V/V0 - 1|` (projected: `|volume_flux|`) or `|A/A0 - 1|`
+//! exceeds its limit, or with
 //! [`SimError::StepTooSmall`] when the controller asks for a step below `min_step`.
 
 use serde::{Deserialize, Serialize};
@@ -89,6 +106,12 @@ pub struct StepParams {
     /// Linearly implicit scheme: accepted steps between Jacobian updates (also updated
     /// after a rejection with an older Jacobian). Default 4.
     pub jacobian_every: usize,
+    /// Project every accepted step back onto the initial volume ("Volume projection" in
+    /// the module documentation; linearly implicit scheme only). Default false, and then
+    /// absent from the serialised parameters, so that a cache key made before it existed
+    /// is unchanged.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub volume_projection: bool,
 }
 
 impl Default for StepParams {
@@ -104,6 +127,7 @@ impl Default for StepParams {
             max_steps: 1_000_000,
             scheme: Scheme::Explicit,
             jacobian_every: 4,
+            volume_projection: false,
         }
     }
 }
@@ -171,6 +195,12 @@ impl StepParams {
             self.max_steps as f64,
             self.max_steps > 0,
             "1 <= value",
+        )?;
+        check(
+            "volume_projection",
+            1.0,
+            !self.volume_projection || self.scheme == Scheme::LinearlyImplicit,
+            "true only with scheme = linearly-implicit",
         )
     }
 }
@@ -229,6 +259,17 @@ pub struct StepStats {
     /// before it was counted: read as 0.
     #[serde(default)]
     pub factorizations: usize,
+    /// Volume projection: the signed sum of the volume changes it applied, over `V0` (the
+    /// drift the run would have accumulated without it, from its time and its space
+    /// errors). 0 without projection; absent from older checkpoints: read as 0.
+    #[serde(default)]
+    pub volume_projected: f64,
+    /// Volume projection: `int (1/V0) dV/dt dt` with `dV/dt = grad V . F` of the computed
+    /// rates (the flux error of the velocity field alone, trapezoidal over the accepted
+    /// steps), to which the volume limit applies when the volume is projected. 0 without
+    /// projection; absent from older checkpoints: read as 0.
+    #[serde(default)]
+    pub volume_flux: f64,
     /// Last accepted step size.
     pub last_step: f64,
     /// Smallest and largest accepted step sizes.
@@ -316,6 +357,12 @@ pub fn integrate_resumed<S: System>(
     let mut ev = system.evaluate(&st, None, false).map_err(wrap(t0, 0))?;
     stats.evaluations += 1;
     let first_step = resume.map_or(params.initial_step, |r| r.next_step);
+    // `dV/dt` of the rates at the last accepted state (volume projection only).
+    let mut flux_rate = if params.volume_projection {
+        volume_rate(system, &y, &ev).map_err(wrap(t0, 0))?
+    } else {
+        0.0
+    };
     if !observe(&Checkpoint {
         time: t0,
         output: true,
@@ -392,6 +439,7 @@ pub fn integrate_resumed<S: System>(
             tolerance: params.tolerance,
             t,
             step: step_no,
+            volume_target: params.volume_projection.then_some(volume0),
         };
         let outcome = match &mut stepper {
             Stepper::Explicit => schemes::bs32_attempt(system, &y, &ev, ctx, &mut stats)?,
@@ -450,14 +498,28 @@ pub fn integrate_resumed<S: System>(
         st = system.unflatten(&y).map_err(wrap(t, step_no))?;
         ev = e4;
         l_min = system.displacement_length(&st);
+        if params.volume_projection {
+            let r = volume_rate(system, &y, &ev).map_err(wrap(t, step_no))?;
+            stats.volume_flux += 0.5 * h * (flux_rate + r) / volume0;
+            flux_rate = r;
+        }
         if let Some((a, v)) = system.area_volume(&st).map_err(wrap(t, step_no))? {
             let at = (t, step_no);
-            check_drift(
-                "volume drift |V/V0 - 1|",
-                v / volume0 - 1.0,
-                params.max_volume_drift,
-                at,
-            )?;
+            if params.volume_projection {
+                check_drift(
+                    "volume flux |int dV/dt dt / V0| (volume projected)",
+                    stats.volume_flux,
+                    params.max_volume_drift,
+                    at,
+                )?;
+            } else {
+                check_drift(
+                    "volume drift |V/V0 - 1|",
+                    v / volume0 - 1.0,
+                    params.max_volume_drift,
+                    at,
+                )?;
+            }
             check_drift(
                 "area drift |A/A0 - 1|",
                 a / area0 - 1.0,
@@ -492,6 +554,51 @@ pub fn integrate_resumed<S: System>(
         }
     }
     Ok((st, stats))
+}
+
+/// Iterations and relative residual of the volume projection's Newton solve.
+const PROJECTION_ITERATIONS: usize = 8;
+const PROJECTION_TOL: f64 = 1e-14;
+
+/// The standard projection onto the volume `target` (Hairer, Lubich & Wanner, *Geometric
+/// Numerical Integration*, IV.4): `y <- y + mu g` with `g = dV/dy` at the unprojected `y`
+/// and `mu` by simplified Newton on `V(y + mu g) = target`, `mu <- mu + (target - V)/|g|^2`
+/// (the smallest change of `y` that restores the volume; a correction of relative size
+/// `d` converges by a factor ~`d` per iteration). Returns the volume change it made,
+/// `None` for a system without a volume.
+fn project_volume<S: System>(
+    system: &S,
+    y: &mut [f64],
+    target: f64,
+) -> Result<Option<f64>, ModelError> {
+    let Some((v_start, g)) = system.volume_gradient(y)? else {
+        return Ok(None);
+    };
+    let gg: f64 = g.iter().map(|x| x * x).sum();
+    let base = y.to_vec();
+    let (mut v, mut mu) = (v_start, 0.0);
+    for _ in 0..PROJECTION_ITERATIONS {
+        if (v - target).abs() <= PROJECTION_TOL * target.abs() || gg == 0.0 {
+            break;
+        }
+        mu += (target - v) / gg;
+        for ((yi, bi), gi) in y.iter_mut().zip(&base).zip(&g) {
+            *yi = bi + mu * gi;
+        }
+        v = match system.volume_gradient(y)? {
+            Some((v, _)) => v,
+            None => return Ok(None),
+        };
+    }
+    Ok(Some(v - v_start))
+}
+
+/// `dV/dt = (dV/dy) . F(y)` of `evaluation` at `y` (0 for a system without a volume).
+fn volume_rate<S: System>(system: &S, y: &[f64], evaluation: &S::Evaluation) -> Result<f64, ModelError> {
+    Ok(match system.volume_gradient(y)? {
+        Some((_, g)) => g.iter().zip(evaluation.rate()).map(|(a, b)| a * b).sum(),
+        None => 0.0,
+    })
 }
 
 /// `Ok` when `|drift| <= limit`, otherwise [`SimError::Diverged`] at `(time, step)`.

@@ -15,6 +15,8 @@ pub(super) struct StepContext {
     pub t: f64,
     /// Number of the step (for error reports).
     pub step: usize,
+    /// The volume an accepted step is projected onto (`None`: no projection).
+    pub volume_target: Option<f64>,
 }
 
 /// What an attempted step produced (`E`: the system's evaluation).
@@ -109,6 +111,7 @@ pub(super) fn bs32_attempt<S: System>(
         tolerance,
         t,
         step,
+        ..
     } = ctx;
     let k1 = ev.rate();
     let plain = (None, false);
@@ -236,6 +239,7 @@ impl<J: Jacobian> Ros2<J> {
             tolerance,
             t,
             step,
+            volume_target,
         } = ctx;
         if self.lin.is_none() || self.age >= self.every {
             let lin = system
@@ -268,7 +272,7 @@ impl<J: Jacobian> Ros2<J> {
         };
         let rhs = axpy(e2.rate(), &[(-2.0, &k1)]);
         let k2 = w.solve(&rhs);
-        let y_new = axpy(y, &[(1.5 * h, &k1), (0.5 * h, &k2)]);
+        let mut y_new = axpy(y, &[(1.5 * h, &k1), (0.5 * h, &k2)]);
         if let Some(index) = non_finite(&y_new) {
             return Ok(Attempt::NonFinite { index });
         }
@@ -282,7 +286,20 @@ impl<J: Jacobian> Ros2<J> {
             // Rejected: the evaluation at the proposal is not needed.
             return Ok(Attempt::Rejected { ratio });
         }
-        // Accepted, this step ages `J` by one: keep the operator if `J` is due next.
+        // Accepted: projected before its evaluation, which is then the next step's `F(y_n)`.
+        if let Some(target) = volume_target {
+            let applied = super::project_volume(system, &mut y_new, target).map_err(|source| {
+                SimError::Model {
+                    time: t + h,
+                    step,
+                    source,
+                }
+            })?;
+            if let Some(dv) = applied {
+                stats.volume_projected += dv / target;
+            }
+        }
+        // This step ages `J` by one: keep the operator if `J` is due next.
         let keep = self.age + 1 >= self.every;
         let Some(e_new) = evaluate(system, &y_new, (t + h, step), (Some(lin), keep), stats)? else {
             return Ok(Attempt::Degenerate);

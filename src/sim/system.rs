@@ -50,6 +50,13 @@ pub trait System {
     /// Area and volume, whose drifts stop a run past their limits; `None` for a system that
     /// has neither.
     fn area_volume(&self, state: &Self::State) -> Result<Option<(f64, f64)>, ModelError>;
+    /// The volume `V(y)` of [`Self::area_volume`] with its gradient `dV/dy` (as long as `y`;
+    /// zero along the components that do not move the surface), for the volume projection
+    /// ([`super::StepParams::volume_projection`]); `None` for a system without a volume.
+    fn volume_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
+        let _ = y;
+        Ok(None)
+    }
     /// What the component `index` of `y` is, for the report of a non-finite value.
     fn component_name(&self, index: usize) -> &'static str;
 }
@@ -132,6 +139,24 @@ impl System for Model {
         let a = crate::membrane::area::area(quad, &state.positions, None)?;
         let v = crate::membrane::area::volume(quad, &state.positions, None)?;
         Ok(Some((a, v)))
+    }
+
+    /// `dV/dX_i = int phi_i n dA` over the positions `X` (exact for the discrete surface,
+    /// [`crate::membrane::area::volume`]); zero along the bilayer reference map.
+    fn volume_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
+        let quad = self.quadrature();
+        let n = quad.n_control();
+        let x: Vec<Point> = y[..3 * n]
+            .chunks_exact(3)
+            .map(|c| Point::new(c[0], c[1], c[2]))
+            .collect();
+        let mut w = vec![Point::zeros(); n];
+        let v = crate::membrane::area::volume(quad, &x, Some(&mut w))?;
+        let mut g = vec![0.0; y.len()];
+        for (gi, wi) in g.chunks_exact_mut(3).zip(&w) {
+            gi.copy_from_slice(&[wi.x, wi.y, wi.z]);
+        }
+        Ok(Some((v, g)))
     }
 
     /// `y = [X | R]` ([`State::flatten`]): positions first, then the bilayer reference map.

@@ -23,6 +23,8 @@ struct Ode {
     /// The initial value at `t = 0` and the exact solution from it.
     y0: &'static [f64],
     exact: fn(f64) -> Vec<f64>,
+    /// An invariant with its gradient, standing for the volume (`None`: no volume).
+    volume: Option<fn(&[f64]) -> (f64, Vec<f64>)>,
 }
 
 /// The rotation with the linearisation `jacobian`.
@@ -32,6 +34,7 @@ fn rotation_ode(jacobian: fn(&[f64]) -> Vec<f64>) -> Ode {
         jacobian,
         y0: &[1.0, 0.0],
         exact: rotation_exact,
+        volume: None,
     }
 }
 
@@ -42,6 +45,7 @@ fn riccati_ode() -> Ode {
         jacobian: riccati_j,
         y0: &[1.0],
         exact: riccati_exact,
+        volume: None,
     }
 }
 
@@ -101,8 +105,11 @@ impl System for Ode {
     fn displacement_length(&self, _: &Vec<f64>) -> f64 {
         f64::INFINITY
     }
-    fn area_volume(&self, _: &Vec<f64>) -> Result<Option<(f64, f64)>, ModelError> {
-        Ok(None)
+    fn area_volume(&self, y: &Vec<f64>) -> Result<Option<(f64, f64)>, ModelError> {
+        Ok(self.volume.map(|v| (1.0, v(y).0)))
+    }
+    fn volume_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
+        Ok(self.volume.map(|v| v(y)))
     }
     fn component_name(&self, _: usize) -> &'static str {
         "y"
@@ -177,23 +184,21 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 /// The global errors at `t = 1` with steps `2^-k`, `k` in `levels`, and the observed orders
 /// `log2(e(h) / e(h/2))`.
 fn orders(ode: &Ode, scheme: Scheme, jacobian_every: usize) -> (Vec<f64>, Vec<f64>) {
+    orders_of(ode, |h| fixed(h, scheme, jacobian_every))
+}
+
+/// [`orders`] with the parameters `params(h)` of each step size `h`.
+fn orders_of(ode: &Ode, params: impl Fn(f64) -> StepParams) -> (Vec<f64>, Vec<f64>) {
     let errors: Vec<f64> = (3..=7)
         .map(|k| {
             let h = 0.5f64.powi(k);
-            let (y, stats) = integrate(
-                ode,
-                ode.y0.to_vec(),
-                0.0,
-                1.0,
-                &[],
-                &fixed(h, scheme, jacobian_every),
-                |_| true,
-            )
-            .expect("the run ends");
+            let p = params(h);
+            let (y, stats) = integrate(ode, ode.y0.to_vec(), 0.0, 1.0, &[], &p, |_| true)
+                .expect("the run ends");
             assert_eq!(stats.accepted, 1 << k, "h = {h}: fixed steps");
             assert_eq!(stats.rejected, 0);
             // At a fixed step `W` is factorised once per `J` and reused until the next.
-            let factorizations = match scheme {
+            let factorizations = match p.scheme {
                 Scheme::LinearlyImplicit => stats.jacobians,
                 Scheme::Explicit => 0,
             };
@@ -238,6 +243,159 @@ fn ros2_converges_at_order_two_for_any_jacobian() {
     }
 }
 
+/// `|y|^2`, the rotation's invariant, standing for a volume.
+fn rotation_volume(y: &[f64]) -> (f64, Vec<f64>) {
+    (y[0] * y[0] + y[1] * y[1], vec![2.0 * y[0], 2.0 * y[1]])
+}
+
+/// ROS2's stability function `R(z) = 1 + z a (2 + (z - 2) a / 2)`, `a = 1/(1 - gamma z)`,
+/// at a complex `z = (re, im)`, as `(re, im)`.
+fn ros2_stability((x, y): (f64, f64)) -> (f64, f64) {
+    let g = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+    let mul = |(a, b): (f64, f64), (c, e): (f64, f64)| (a * c - b * e, a * e + b * c);
+    // a = 1/(1 - g z) = conj(1 - g z)/|1 - g z|^2.
+    let (dr, di) = (1.0 - g * x, -g * y);
+    let n = dr * dr + di * di;
+    let a = (dr / n, -di / n);
+    let inner = mul((x - 2.0, y), a);
+    let r = mul(mul((x, y), a), (2.0 + 0.5 * inner.0, 0.5 * inner.1));
+    (1.0 + r.0, r.1)
+}
+
+/// `|R(i y)|^2`.
+fn ros2_gain_squared(y: f64) -> f64 {
+    let (re, im) = ros2_stability((0.0, y));
+    re * re + im * im
+}
+
+#[test]
+fn volume_projection_keeps_the_invariant_and_the_order() {
+    let ode = Ode {
+        volume: Some(rotation_volume),
+        ..rotation_ode(rotation_j)
+    };
+    let li = Scheme::LinearlyImplicit;
+    // Unprojected, L-stable ROS2 damps the rotation: |y|^2 falls by |R(i h)|^(2n) - 1
+    // over n steps (-1.5e-2 at h = 1/8 over t = 1), the "volume" the scheme loses.
+    let h = 0.125;
+    let (y, _) = integrate(&ode, ode.y0.to_vec(), 0.0, 1.0, &[], &fixed(h, li, 1), |_| true)
+        .expect("the run ends");
+    let lost = rotation_volume(&y).0 - 1.0;
+    let predicted = ros2_gain_squared(h).powi(8) - 1.0;
+    eprintln!("ROS2 rotation, h = 1/8: |y|^2 - 1 = {lost:.6e}, from R(ih): {predicted:.6e}");
+    assert!(
+        (lost - predicted).abs() < 1e-12,
+        "unprojected loss {lost:e} against {predicted:e}"
+    );
+    // Projected: |y|^2 = 1 to rounding after every step, and still order 2.
+    let projected = |h| StepParams {
+        volume_projection: true,
+        ..fixed(h, li, 1)
+    };
+    let mut worst = 0.0f64;
+    let (_, stats) = integrate(&ode, ode.y0.to_vec(), 0.0, 1.0, &[], &projected(h), |c| {
+        worst = worst.max((rotation_volume(c.state).0 - 1.0).abs());
+        true
+    })
+    .expect("the run ends");
+    eprintln!(
+        "projected: max ||y|^2 - 1| = {worst:.1e}, projections sum {:.6e}, flux {:.1e}",
+        stats.volume_projected, stats.volume_flux
+    );
+    assert!(worst < 1e-14, "projected: |y|^2 off by {worst:e}");
+    // Each step starts from |y|^2 = 1 and loses 1 - |R(ih)|^2, which its projection
+    // restores; the rates themselves are flux-free.
+    let restored = 8.0 * (1.0 - ros2_gain_squared(h));
+    assert!(
+        (stats.volume_projected - restored).abs() < 1e-13,
+        "projections {:e} against the step losses {restored:e}",
+        stats.volume_projected
+    );
+    assert!(stats.volume_flux.abs() < 1e-15, "flux {:e}", stats.volume_flux);
+    assert_order("ROS2 rotation, projected", orders_of(&ode, projected), 2.0);
+    // The explicit scheme refuses it.
+    let explicit = StepParams {
+        volume_projection: true,
+        ..fixed(h, Scheme::Explicit, 1)
+    };
+    assert!(matches!(
+        explicit.validate(),
+        Err(SimError::InvalidParameter {
+            name: "volume_projection",
+            ..
+        })
+    ));
+}
+
+/// `y' = a y`, `a = GROWTH`: a "volume" `V = y` with the flux `dV/dt = a y`.
+const GROWTH: f64 = 0.01;
+fn growth(y: &[f64]) -> Vec<f64> {
+    vec![GROWTH * y[0]]
+}
+fn growth_j(_: &[f64]) -> Vec<f64> {
+    vec![GROWTH]
+}
+fn growth_exact(t: f64) -> Vec<f64> {
+    vec![(GROWTH * t).exp()]
+}
+fn growth_volume(y: &[f64]) -> (f64, Vec<f64>) {
+    (y[0], vec![1.0])
+}
+
+#[test]
+fn projected_runs_integrate_the_flux_and_stop_on_it() {
+    let ode = Ode {
+        rate: growth,
+        jacobian: growth_j,
+        y0: &[1.0],
+        exact: growth_exact,
+        volume: Some(growth_volume),
+    };
+    let params = StepParams {
+        volume_projection: true,
+        ..fixed(0.125, Scheme::LinearlyImplicit, 1)
+    };
+    // Projected, `y` stays 1, so the flux is `a` at every step and its integral `a t`.
+    let (y, stats) = integrate(&ode, vec![1.0], 0.0, 2.0, &[], &params, |_| true).unwrap();
+    assert!((y[0] - 1.0).abs() < 1e-15, "y = {}", y[0]);
+    assert!(
+        (stats.volume_flux - 2.0 * GROWTH).abs() < 1e-15,
+        "flux integral {:e}, exact {:e}",
+        stats.volume_flux,
+        2.0 * GROWTH
+    );
+    // Each step grows `y` from 1 to `R(a h)` (ROS2's stability function at a real `z`),
+    // which the projection takes back.
+    let r = ros2_stability((GROWTH * 0.125, 0.0)).0;
+    assert!(
+        (stats.volume_projected + 16.0 * (r - 1.0)).abs() < 1e-15,
+        "projections {:e}, exact {:e}",
+        stats.volume_projected,
+        -16.0 * (r - 1.0)
+    );
+    // The volume limit applies to the flux integral: a t = 0.02 passes 0.015 at t = 1.5.
+    let err = integrate(
+        &ode,
+        vec![1.0],
+        0.0,
+        2.0,
+        &[],
+        &StepParams {
+            max_volume_drift: 0.015,
+            ..params
+        },
+        |_| true,
+    )
+    .unwrap_err();
+    match err {
+        SimError::Diverged { time, quantity, .. } => {
+            assert!(quantity.starts_with("volume flux"), "{quantity}");
+            assert!((time - 1.625).abs() < 1e-12, "stopped at t = {time}");
+        }
+        e => panic!("expected a volume-flux stop, got {e}"),
+    }
+}
+
 /// The error ratio of one step of size `h` from `y0` at tolerance 1 (the estimate itself).
 fn one_step_estimate(ode: &Ode, scheme: Scheme, h: f64) -> f64 {
     let y0 = ode.y0;
@@ -247,6 +405,7 @@ fn one_step_estimate(ode: &Ode, scheme: Scheme, h: f64) -> f64 {
         tolerance: 1.0,
         t: 0.0,
         step: 1,
+        volume_target: None,
     };
     let y0v = y0.to_vec();
     let mut ev = ode.evaluate(&y0v, None, false).unwrap();
@@ -294,6 +453,7 @@ fn stiff_run(scheme: Scheme, tol: f64, jacobian_every: usize) -> (f64, usize, us
         jacobian: stiff_j,
         y0: &[1.0, 0.0],
         exact: stiff_exact,
+        volume: None,
     };
     let params = StepParams {
         tolerance: tol,

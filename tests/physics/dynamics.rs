@@ -286,6 +286,26 @@ fn scene_error(text: &str) -> String {
 }
 
 #[test]
+fn volume_projection_needs_the_linearly_implicit_scheme() {
+    let e = scene_error(&BASE.replacen("end = 1.0", "end = 1.0\nvolume_projection = true", 1));
+    assert!(
+        e.contains("time.volume_projection") && e.contains("linearly-implicit"),
+        "{e}"
+    );
+    let ok = BASE.replacen(
+        "end = 1.0",
+        "end = 1.0\nvolume_projection = true\nscheme = \"linearly-implicit\"",
+        1,
+    );
+    let resolved = Scene::from_toml(&ok).unwrap().resolve().unwrap();
+    assert!(resolved.steps.volume_projection);
+    // Off, the key is absent from the resolved scene, whose serialisation is a cache key.
+    let off = Scene::from_toml(BASE).unwrap().resolve().unwrap();
+    let text = serde_json::to_string(&off).unwrap();
+    assert!(!text.contains("volume_projection"), "{text}");
+}
+
+#[test]
 fn scene_rejects_unknown_keys_naming_them() {
     assert!(Scene::from_toml(BASE).unwrap().resolve().is_ok());
     let e = scene_error(&BASE.replace("[flow]", "[flow]\nviscosity = 2.0"));
@@ -1293,4 +1313,83 @@ fn incompressible_bilayer_keeps_its_area_under_fast_sliding() {
     assert!((last.t - 1.0).abs() < 1e-9);
     assert!(slide > 0.3, "the case should slide fast: {slide:e}");
     assert!(worst < 1e-4, "area drift {worst:e}");
+}
+
+/// The volume projection (`[time] volume_projection`, `rbcflow::sim` "Volume projection")
+/// on a level-1 capsule in shear at lambda = 0.4: the enclosed volume stays at `V0` to
+/// rounding after every step; the projections add up to the drift the unprojected run
+/// accumulates; the shape stays within the tolerance's reach of the unprojected run.
+#[test]
+fn volume_projection_keeps_a_sheared_capsules_volume() {
+    use rbcflow::sim::{Scheme, System};
+    let spec = ShapeSpec {
+        kind: ShapeKind::Biconcave,
+        axis: Axis::Z,
+        level: 1,
+    };
+    let shape = spec.build().unwrap();
+    let mut params = ModelParams::paper(ModelKind::Capsule);
+    params.viscosity_ratio = 0.4;
+    let model = Model::new(
+        params,
+        BackgroundFlow::Shear { rate: 0.5 },
+        &shape.surface,
+        &spec,
+        &shape.control,
+        StokesParams::default(),
+    )
+    .unwrap();
+    let v0 = model
+        .area_volume(&model.initial_state(&shape.control))
+        .unwrap()
+        .unwrap()
+        .1;
+    let run = |projection: bool| {
+        let params = StepParams {
+            scheme: Scheme::LinearlyImplicit,
+            tolerance: 1e-3,
+            max_step: 1.0,
+            volume_projection: projection,
+            ..StepParams::default()
+        };
+        let mut worst = 0.0f64;
+        let (s, stats) = integrate(
+            &model,
+            model.initial_state(&shape.control),
+            0.0,
+            6.0,
+            &[],
+            &params,
+            |c| {
+                let v = model.area_volume(c.state).unwrap().unwrap().1;
+                worst = worst.max((v / v0 - 1.0).abs());
+                true
+            },
+        )
+        .unwrap();
+        let drift = model.area_volume(&s).unwrap().unwrap().1 / v0 - 1.0;
+        (s.positions, stats, drift, worst)
+    };
+    let (x_plain, s_plain, drift_plain, _) = run(false);
+    let (x_proj, s_proj, drift_proj, worst) = run(true);
+    let moved = x_plain
+        .iter()
+        .zip(&x_proj)
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    println!(
+        "level 1, tolerance 1e-3, 6 t*: unprojected drift {drift_plain:.3e} ({} steps); projected: largest |V/V0 - 1| {worst:.1e}, final {drift_proj:.1e}, projections sum {:.3e}, flux integral {:.3e} ({} steps); largest position difference {moved:.2e}",
+        s_plain.accepted, s_proj.volume_projected, s_proj.volume_flux, s_proj.accepted
+    );
+    assert!(worst < 1e-12, "projected run: |V/V0 - 1| reached {worst:e}");
+    assert!(
+        drift_plain.abs() > 1e-5,
+        "the unprojected run should drift measurably: {drift_plain:e}"
+    );
+    assert!(
+        (s_proj.volume_projected + drift_plain).abs() < 0.1 * drift_plain.abs(),
+        "projections {:e} against the unprojected drift {drift_plain:e}",
+        s_proj.volume_projected
+    );
+    assert!(moved < 1e-2, "projected and unprojected shapes differ by {moved:e}");
 }
