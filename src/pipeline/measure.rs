@@ -17,7 +17,7 @@ use crate::observe::signal::min_max;
 
 /// Every quantity, with its meaning (and unit): these and
 /// [`super::shear_quantities::SHEAR_QUANTITIES`] ([`all_quantities`]).
-pub const QUANTITIES: [(&str, &str); 49] = [
+pub const QUANTITIES: [(&str, &str); 51] = [
     ("regime", "\"tumbling\" | \"tank-treading\" | \"undetermined\" (second half of the run, observe::classify) | \"failed\""),
     ("tumbling", "1 if the regime is tumbling, 0 otherwise"),
     ("frequency", "tumbling: full turns of theta per t*; tank-treading: swinging frequency (1/t*), 0 at a steady angle"),
@@ -35,6 +35,8 @@ pub const QUANTITIES: [(&str, &str); 49] = [
     ("max_sliding", "largest sliding speed |v_BL - v_SC| over the run (R/t*)"),
     ("area_drift", "largest |A/A0 - 1| over the samples"),
     ("volume_drift", "largest |V/V0 - 1| over the samples"),
+    ("volume_flux", "volume projection: |int (1/V0) dV/dt dt| of the computed velocities at the end (their flux error; 0 without projection)"),
+    ("volume_projected", "volume projection: |sum of the corrections| / V0 at the end (the drift it prevented; 0 without projection)"),
     ("t_end", "time reached (t*)"),
     ("non_finite", "number of non-finite values in timeseries.csv (0: the run wrote nothing non-finite)"),
     ("wall_s", "wall time of the run (s, all sessions)"),
@@ -253,6 +255,10 @@ impl CaseData {
         );
         q.insert("area_drift", Value::Num(num(&s["area_drift"])));
         q.insert("volume_drift", Value::Num(num(&s["volume_drift"])));
+        // Absent from the summaries written before the projection existed: 0, as then.
+        let step_stat = |k: &str| s["steps"][k].as_f64().unwrap_or(0.0).abs();
+        q.insert("volume_flux", Value::Num(step_stat("volume_flux")));
+        q.insert("volume_projected", Value::Num(step_stat("volume_projected")));
         q.insert("t_end", Value::Num(t.last().copied().unwrap_or(f64::NAN)));
         let non_finite = self.series.rows.iter().flatten().filter(|v| !v.is_finite());
         q.insert("non_finite", Value::Num(non_finite.count() as f64));

@@ -249,7 +249,15 @@ pub fn write(
                 steps,
                 wall,
                 regime,
-                number("volume_drift"),
+                if c.resolved.steps.volume_projection {
+                    format!(
+                        "{} (projected; flux {})",
+                        number("volume_drift"),
+                        number("volume_flux")
+                    )
+                } else {
+                    number("volume_drift")
+                },
                 number("area_drift"),
                 if has_snapshots {
                     number("mesh_quality_min")
