@@ -51,11 +51,19 @@ fn main() {
         .map(|(n, x)| (n.to_string(), x.to_string(), false))
         .chain([(finer_level, String::new(), true)]);
     for (name, numerics, refine) in runs {
-        let mut scene_text = if numerics.is_empty() {
-            text.clone()
-        } else {
-            format!("{text}\n[numerics]\n{numerics}")
-        };
+        // The variant's keys go into the scene's own `[numerics]` table (a pipeline case's
+        // scene has one), replacing the keys it gives.
+        let mut table: toml::Table = text.parse().expect("scene TOML");
+        let extra: toml::Table = numerics.parse().expect("variant TOML");
+        if !extra.is_empty() {
+            let section = table
+                .entry("numerics")
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()
+                .expect("[numerics] is a table");
+            section.extend(extra);
+        }
+        let mut scene_text = toml::to_string(&table).expect("scene TOML");
         if refine {
             scene_text = scene_text.replace(
                 &format!("level = {coarse}"),
