@@ -258,7 +258,10 @@ impl CaseData {
         // Absent from the summaries written before the projection existed: 0, as then.
         let step_stat = |k: &str| s["steps"][k].as_f64().unwrap_or(0.0).abs();
         q.insert("volume_flux", Value::Num(step_stat("volume_flux")));
-        q.insert("volume_projected", Value::Num(step_stat("volume_projected")));
+        q.insert(
+            "volume_projected",
+            Value::Num(step_stat("volume_projected")),
+        );
         q.insert("t_end", Value::Num(t.last().copied().unwrap_or(f64::NAN)));
         let non_finite = self.series.rows.iter().flatten().filter(|v| !v.is_finite());
         q.insert("non_finite", Value::Num(non_finite.count() as f64));

@@ -594,7 +594,11 @@ fn project_volume<S: System>(
 }
 
 /// `dV/dt = (dV/dy) . F(y)` of `evaluation` at `y` (0 for a system without a volume).
-fn volume_rate<S: System>(system: &S, y: &[f64], evaluation: &S::Evaluation) -> Result<f64, ModelError> {
+fn volume_rate<S: System>(
+    system: &S,
+    y: &[f64],
+    evaluation: &S::Evaluation,
+) -> Result<f64, ModelError> {
     Ok(match system.volume_gradient(y)? {
         Some((_, g)) => g.iter().zip(evaluation.rate()).map(|(a, b)| a * b).sum(),
         None => 0.0,

@@ -193,8 +193,8 @@ fn orders_of(ode: &Ode, params: impl Fn(f64) -> StepParams) -> (Vec<f64>, Vec<f6
         .map(|k| {
             let h = 0.5f64.powi(k);
             let p = params(h);
-            let (y, stats) = integrate(ode, ode.y0.to_vec(), 0.0, 1.0, &[], &p, |_| true)
-                .expect("the run ends");
+            let (y, stats) =
+                integrate(ode, ode.y0.to_vec(), 0.0, 1.0, &[], &p, |_| true).expect("the run ends");
             assert_eq!(stats.accepted, 1 << k, "h = {h}: fixed steps");
             assert_eq!(stats.rejected, 0);
             // At a fixed step `W` is factorised once per `J` and reused until the next.
@@ -278,8 +278,16 @@ fn volume_projection_keeps_the_invariant_and_the_order() {
     // Unprojected, L-stable ROS2 damps the rotation: |y|^2 falls by |R(i h)|^(2n) - 1
     // over n steps (-1.5e-2 at h = 1/8 over t = 1), the "volume" the scheme loses.
     let h = 0.125;
-    let (y, _) = integrate(&ode, ode.y0.to_vec(), 0.0, 1.0, &[], &fixed(h, li, 1), |_| true)
-        .expect("the run ends");
+    let (y, _) = integrate(
+        &ode,
+        ode.y0.to_vec(),
+        0.0,
+        1.0,
+        &[],
+        &fixed(h, li, 1),
+        |_| true,
+    )
+    .expect("the run ends");
     let lost = rotation_volume(&y).0 - 1.0;
     let predicted = ros2_gain_squared(h).powi(8) - 1.0;
     eprintln!("ROS2 rotation, h = 1/8: |y|^2 - 1 = {lost:.6e}, from R(ih): {predicted:.6e}");
@@ -311,7 +319,11 @@ fn volume_projection_keeps_the_invariant_and_the_order() {
         "projections {:e} against the step losses {restored:e}",
         stats.volume_projected
     );
-    assert!(stats.volume_flux.abs() < 1e-15, "flux {:e}", stats.volume_flux);
+    assert!(
+        stats.volume_flux.abs() < 1e-15,
+        "flux {:e}",
+        stats.volume_flux
+    );
     assert_order("ROS2 rotation, projected", orders_of(&ode, projected), 2.0);
     // The explicit scheme refuses it.
     let explicit = StepParams {

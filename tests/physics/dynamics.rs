@@ -804,7 +804,12 @@ fn area_limit_follows_the_model() {
 }
 
 /// The level-1 discocyte (axis z) and the model `params` on it, lambda = 0.4, no flow.
-fn discocyte_at_rest(mut params: ModelParams) -> (rbcflow::shapes::Shape, Model) {
+fn discocyte_at_rest(params: ModelParams) -> (rbcflow::shapes::Shape, Model) {
+    discocyte_in(params, BackgroundFlow::None)
+}
+
+/// The level-1 discocyte (axis z) of `params` at lambda = 0.4 in `flow`.
+fn discocyte_in(mut params: ModelParams, flow: BackgroundFlow) -> (rbcflow::shapes::Shape, Model) {
     let spec = ShapeSpec {
         kind: ShapeKind::Biconcave,
         axis: Axis::Z,
@@ -814,7 +819,7 @@ fn discocyte_at_rest(mut params: ModelParams) -> (rbcflow::shapes::Shape, Model)
     params.viscosity_ratio = 0.4;
     let model = Model::new(
         params,
-        BackgroundFlow::None,
+        flow,
         &shape.surface,
         &spec,
         &shape.control,
@@ -1322,28 +1327,12 @@ fn incompressible_bilayer_keeps_its_area_under_fast_sliding() {
 #[test]
 fn volume_projection_keeps_a_sheared_capsules_volume() {
     use rbcflow::sim::{Scheme, System};
-    let spec = ShapeSpec {
-        kind: ShapeKind::Biconcave,
-        axis: Axis::Z,
-        level: 1,
-    };
-    let shape = spec.build().unwrap();
-    let mut params = ModelParams::paper(ModelKind::Capsule);
-    params.viscosity_ratio = 0.4;
-    let model = Model::new(
-        params,
+    let (shape, model) = discocyte_in(
+        ModelParams::paper(ModelKind::Capsule),
         BackgroundFlow::Shear { rate: 0.5 },
-        &shape.surface,
-        &spec,
-        &shape.control,
-        StokesParams::default(),
-    )
-    .unwrap();
-    let v0 = model
-        .area_volume(&model.initial_state(&shape.control))
-        .unwrap()
-        .unwrap()
-        .1;
+    );
+    let volume = |s: &rbcflow::model::State| model.area_volume(s).unwrap().unwrap().1;
+    let v0 = volume(&model.initial_state(&shape.control));
     let run = |projection: bool| {
         let params = StepParams {
             scheme: Scheme::LinearlyImplicit,
@@ -1361,13 +1350,12 @@ fn volume_projection_keeps_a_sheared_capsules_volume() {
             &[],
             &params,
             |c| {
-                let v = model.area_volume(c.state).unwrap().unwrap().1;
-                worst = worst.max((v / v0 - 1.0).abs());
+                worst = worst.max((volume(c.state) / v0 - 1.0).abs());
                 true
             },
         )
         .unwrap();
-        let drift = model.area_volume(&s).unwrap().unwrap().1 / v0 - 1.0;
+        let drift = volume(&s) / v0 - 1.0;
         (s.positions, stats, drift, worst)
     };
     let (x_plain, s_plain, drift_plain, _) = run(false);
@@ -1391,5 +1379,8 @@ fn volume_projection_keeps_a_sheared_capsules_volume() {
         "projections {:e} against the unprojected drift {drift_plain:e}",
         s_proj.volume_projected
     );
-    assert!(moved < 1e-2, "projected and unprojected shapes differ by {moved:e}");
+    assert!(
+        moved < 1e-2,
+        "projected and unprojected shapes differ by {moved:e}"
+    );
 }
