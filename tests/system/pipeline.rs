@@ -460,6 +460,34 @@ fn reference_shapes_reuse_the_tank_treading_cases() {
     }
 }
 
+/// A trade-off setting means the same runs at every profile that has no study overrides of
+/// its own (quick and paper): a key the setting leaves out would otherwise come from the
+/// profile (the paper profile projects the volume), and the paper profile's trade-off
+/// would recompute runs the quick one has cached.
+#[test]
+fn a_tradeoff_setting_is_the_same_runs_at_quick_and_paper() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("pipeline.toml");
+    let p = rbcflow::pipeline::config::Pipeline::load(&path).unwrap();
+    let spec = p.file.tradeoff.as_ref().unwrap();
+    let keys = |profile: &str| -> Vec<(String, String, String)> {
+        rbcflow::pipeline::tradeoff::resolve(&p, spec, profile)
+            .unwrap()
+            .into_iter()
+            .flat_map(|v| {
+                v.cases
+                    .into_iter()
+                    .map(move |c| (v.setting.clone(), c.name.clone(), c.key))
+            })
+            .collect()
+    };
+    let (quick, paper) = (keys("quick"), keys("paper"));
+    assert!(!quick.is_empty());
+    assert_eq!(quick.len(), paper.len());
+    for (q, pp) in quick.iter().zip(&paper) {
+        assert_eq!(q, pp, "setting {} case {}", q.0, q.1);
+    }
+}
+
 /// The project's own pipeline.toml is valid at every profile.
 #[test]
 fn the_project_pipeline_is_valid() {
