@@ -160,6 +160,7 @@ enum BenchCommand {
 enum SchemeName {
     Explicit,
     LinearlyImplicit,
+    Ros34pw2,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug)]
@@ -248,6 +249,7 @@ pub fn run(cli: Cli) -> CliResult {
             let scheme = match scheme {
                 SchemeName::Explicit => rbcflow::sim::Scheme::Explicit,
                 SchemeName::LinearlyImplicit => rbcflow::sim::Scheme::LinearlyImplicit,
+                SchemeName::Ros34pw2 => rbcflow::sim::Scheme::Ros34pw2,
             };
             let wall = std::time::Instant::now();
             let mut samples = 0usize;

@@ -55,10 +55,7 @@ pub fn run(
     check_level(level, LEVELS)?;
     let period = jeffery_period(ASPECT, CA);
     let t_end = periods * period;
-    let scheme_key = match scheme {
-        Scheme::Explicit => "explicit",
-        Scheme::LinearlyImplicit => "linearly-implicit",
-    };
+    let scheme_key = scheme.key();
     // Rigid rotation moves control points far without deforming the mesh: the displacement
     // cap (`cfl`) would bind long before the accuracy does, hence cfl = 1.
     let text = format!(

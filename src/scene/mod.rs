@@ -287,7 +287,7 @@ pub struct TimeSection {
     pub max_area_drift: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<i64>,
-    /// "explicit" (default) | "linearly-implicit".
+    /// "explicit" (default) | "linearly-implicit" (ROS2) | "ros34pw2".
     #[serde(skip_serializing_if = "Option::is_none")]
     pub scheme: Option<Scheme>,
     /// Accepted steps between Jacobian updates of the linearly implicit scheme (default 4).
@@ -851,10 +851,10 @@ impl Scene {
             jacobian_every: d.jacobian_every,
             volume_projection: t.volume_projection.unwrap_or(d.volume_projection),
         };
-        if steps.volume_projection && steps.scheme != Scheme::LinearlyImplicit {
+        if steps.volume_projection && !steps.scheme.is_linearly_implicit() {
             return Err(SceneError::Inconsistent {
                 key: "time.volume_projection".into(),
-                message: "true needs time.scheme = \"linearly-implicit\" (the explicit scheme's error estimate uses the evaluation at the unprojected state)".into(),
+                message: "true needs a linearly implicit time.scheme, \"linearly-implicit\" or \"ros34pw2\" (the explicit scheme's error estimate uses the evaluation at the unprojected state)".into(),
             });
         }
         if let Some(n) = t.jacobian_every {

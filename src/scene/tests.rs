@@ -164,7 +164,11 @@ fn every_enum_key_rejects_an_unknown_value_naming_the_key() {
             "`shear`, `planar-extension`, `axisymmetric-extension`, `none`",
         ),
         (BASE, "flow.axis", "`x`, `y`, `z`"),
-        (BASE, "time.scheme", "`explicit` or `linearly-implicit`"),
+        (
+            BASE,
+            "time.scheme",
+            "`explicit`, `linearly-implicit`, `ros34pw2`",
+        ),
         (BASE, "numerics.solve", "`lu` or `gmres`"),
     ];
     for (base, key, allowed) in cases {

@@ -25,6 +25,15 @@
 //! the order is 2 for any `J`, and with the stiffness in `J` the step is bound by
 //! accuracy only. Two evaluations and one dense LU of `W` per step.
 //!
+//! # Linearly implicit: ROS34PW2 (Rosenbrock-W, order 3)
+//!
+//! Four stages with the same `W` (Rang & Angermann 2005, [`schemes::ROS34PW2`]): order 3
+//! for any `J`, an order-2 estimate (the controller exponent 1/3), four evaluations and one
+//! LU of `W` per step. `J` and `W` are handled as for ROS2. Measured (docs/design.md, "A
+//! third-order Rosenbrock-W scheme"): 5-7x more accurate than ROS2 at the same tolerance;
+//! with a `J` kept over several steps its estimate rejects many attempts, with `J` every
+//! step few.
+//!
 //! # Step control (both)
 //!
 //! Error norm `err = max_i |e_i| / tolerance` (absolute, in units of `R`, over all position
@@ -79,6 +88,26 @@ pub enum Scheme {
     /// ROS2, a linearly implicit Rosenbrock-W method of order 2 with an embedded order-1
     /// estimate: steps bound by accuracy, not by the membrane stiffness.
     LinearlyImplicit,
+    /// ROS34PW2 (Rang & Angermann 2005), a linearly implicit Rosenbrock-W method of order 3
+    /// with an embedded order-2 estimate: four evaluations per step against two, one `W`
+    /// as ROS2, longer steps at a given tolerance.
+    Ros34pw2,
+}
+
+impl Scheme {
+    /// Whether the scheme is linearly implicit (a Rosenbrock-W method with `J` and `W`).
+    pub fn is_linearly_implicit(self) -> bool {
+        matches!(self, Scheme::LinearlyImplicit | Scheme::Ros34pw2)
+    }
+
+    /// The scheme's name in a scene (`time.scheme`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Scheme::Explicit => "explicit",
+            Scheme::LinearlyImplicit => "linearly-implicit",
+            Scheme::Ros34pw2 => "ros34pw2",
+        }
+    }
 }
 
 /// Step-control parameters (dimensionless time `t*`).
@@ -199,8 +228,8 @@ impl StepParams {
         check(
             "volume_projection",
             1.0,
-            !self.volume_projection || self.scheme == Scheme::LinearlyImplicit,
-            "true only with scheme = linearly-implicit",
+            !self.volume_projection || self.scheme.is_linearly_implicit(),
+            "true only with a linearly implicit scheme (linearly-implicit, ros34pw2)",
         )
     }
 }
@@ -386,10 +415,7 @@ pub fn integrate_resumed<S: System>(
     let mut h;
     let mut l_min = system.displacement_length(&st);
     let mut steps = 0usize;
-    let mut stepper = match params.scheme {
-        Scheme::Explicit => Stepper::Explicit,
-        Scheme::LinearlyImplicit => Stepper::Implicit(schemes::Ros2::new(params.jacobian_every)),
-    };
+    let mut stepper = Stepper::new(params.scheme, params.jacobian_every);
     while next_target < targets.len() {
         if steps >= params.max_steps {
             return Err(SimError::TooManySteps {

@@ -6,8 +6,10 @@
 //!   `J = 0`, with a wrong `J` and with a `J` never refreshed (the W-method property).
 //! - The embedded estimates: the local error estimate of one step scales as `h^3` (BS3(2))
 //!   and `h^2` (ROS2), the powers the controller uses ([`Stepper::error_power`]).
-//! - Step control on a stiff problem: ROS2 steps by accuracy, the explicit scheme by its
-//!   stability bound.
+//! - Step control on a stiff problem: ROS2 and ROS34PW2 step by accuracy, the explicit
+//!   scheme by its stability bound.
+//! - ROS34PW2: order 3 for any `J` as ROS2 is of order 2, and its tableau satisfies the
+//!   W-method order conditions to order 3.
 //! - An interrupted explicit run continued from its [`Resume`] repeats the uninterrupted
 //!   run bit for bit.
 
@@ -199,7 +201,7 @@ fn orders_of(ode: &Ode, params: impl Fn(f64) -> StepParams) -> (Vec<f64>, Vec<f6
             assert_eq!(stats.rejected, 0);
             // At a fixed step `W` is factorised once per `J` and reused until the next.
             let factorizations = match p.scheme {
-                Scheme::LinearlyImplicit => stats.jacobians,
+                Scheme::LinearlyImplicit | Scheme::Ros34pw2 => stats.jacobians,
                 Scheme::Explicit => 0,
             };
             assert_eq!(stats.factorizations, factorizations, "h = {h}: {stats:?}");
@@ -227,19 +229,87 @@ fn bogacki_shampine_converges_at_order_three() {
     assert_order("BS3 riccati", orders(&riccati_ode(), ex, 1), 3.0);
 }
 
+/// The W-method property: `scheme` converges at `order` with the exact `J`, `J = 0`, a
+/// wrong `J`, and a `J` refreshed every 4 steps or never.
+fn assert_order_for_any_jacobian(scheme: Scheme, name: &str, order: f64) {
+    let cases = [
+        ("rotation, exact J", rotation_ode(rotation_j), 1),
+        ("rotation, J = 0", rotation_ode(zero_j), 1),
+        ("rotation, wrong J", rotation_ode(rotation_wrong_j), 1),
+        ("riccati, exact J", riccati_ode(), 1),
+        ("riccati, J every 4 steps", riccati_ode(), 4),
+        ("riccati, J of y0 only", riccati_ode(), usize::MAX),
+    ];
+    for (case, ode, every) in cases {
+        assert_order(
+            &format!("{name} {case}"),
+            orders(&ode, scheme, every),
+            order,
+        );
+    }
+}
+
 #[test]
 fn ros2_converges_at_order_two_for_any_jacobian() {
-    let li = Scheme::LinearlyImplicit;
-    let cases = [
-        ("ROS2 rotation, exact J", rotation_ode(rotation_j), 1),
-        ("ROS2 rotation, J = 0", rotation_ode(zero_j), 1),
-        ("ROS2 rotation, wrong J", rotation_ode(rotation_wrong_j), 1),
-        ("ROS2 riccati, exact J", riccati_ode(), 1),
-        ("ROS2 riccati, J every 4 steps", riccati_ode(), 4),
-        ("ROS2 riccati, J of y0 only", riccati_ode(), usize::MAX),
+    assert_order_for_any_jacobian(Scheme::LinearlyImplicit, "ROS2", 2.0);
+}
+
+#[test]
+fn ros34pw2_converges_at_order_three_for_any_jacobian() {
+    assert_order_for_any_jacobian(Scheme::Ros34pw2, "ROS34PW2", 3.0);
+}
+
+/// The published tableau's own order conditions (Hairer & Wanner II, IV.7, for W-methods:
+/// `J` and `F'` as separate elementary differentials, trees up to order 3), evaluated on
+/// the coefficients in their original form; the table of the conditions, not the code
+/// that uses the coefficients, is what a misprint would break.
+#[test]
+fn ros34pw2_satisfies_the_w_order_conditions_to_order_three() {
+    let t = schemes::ROS34PW2;
+    let s = 4;
+    // `alpha_i = sum_j alpha_ij`, `g_i = sum_{j <= i} gamma_ij` (with the diagonal).
+    let alpha_i: Vec<f64> = (0..s).map(|i| t.alpha[i].iter().sum()).collect();
+    let g_i: Vec<f64> = (0..s).map(|i| t.gamma[i].iter().sum()).collect();
+    let b = &t.b;
+    let dot = |w: &[f64], v: &[f64]| w.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+    let mat =
+        |m: &[[f64; 4]; 4], v: &[f64]| -> Vec<f64> { (0..s).map(|i| dot(&m[i], v)).collect() };
+    let conditions = [
+        ("sum b = 1", b.iter().sum::<f64>(), 1.0),
+        ("b.alpha = 1/2", dot(b, &alpha_i), 0.5),
+        ("b.g = 0", dot(b, &g_i), 0.0),
+        (
+            "b.alpha^2 = 1/3",
+            dot(b, &alpha_i.iter().map(|a| a * a).collect::<Vec<_>>()),
+            1.0 / 3.0,
+        ),
+        (
+            "b.A.alpha = 1/6",
+            dot(b, &mat(&t.alpha, &alpha_i)),
+            1.0 / 6.0,
+        ),
+        ("b.A.g = 0", dot(b, &mat(&t.alpha, &g_i)), 0.0),
+        ("b.G.alpha = 0", dot(b, &mat(&t.gamma, &alpha_i)), 0.0),
+        ("b.G.g = 0", dot(b, &mat(&t.gamma, &g_i)), 0.0),
     ];
-    for (name, ode, every) in cases {
-        assert_order(name, orders(&ode, li, every), 2.0);
+    for (name, value, exact) in conditions {
+        eprintln!("{name}: {value:.17}");
+        assert!(
+            (value - exact).abs() < 1e-14,
+            "{name}: {value} against {exact}"
+        );
+    }
+    // The embedded solution is of order 2 for any `J`.
+    let bh = &t.b_hat;
+    for (name, value, exact) in [
+        ("sum b^ = 1", bh.iter().sum::<f64>(), 1.0),
+        ("b^.alpha = 1/2", dot(bh, &alpha_i), 0.5),
+        ("b^.g = 0", dot(bh, &g_i), 0.0),
+    ] {
+        assert!(
+            (value - exact).abs() < 1e-14,
+            "{name}: {value} against {exact}"
+        );
     }
 }
 
@@ -421,11 +491,9 @@ fn one_step_estimate(ode: &Ode, scheme: Scheme, h: f64) -> f64 {
     };
     let y0v = y0.to_vec();
     let mut ev = ode.evaluate(&y0v, None, false).unwrap();
-    let attempt = match scheme {
-        Scheme::Explicit => schemes::bs32_attempt(ode, y0, &ev, ctx, &mut stats),
-        Scheme::LinearlyImplicit => {
-            schemes::Ros2::new(1).attempt(ode, (y0, &y0v, &mut ev), ctx, &mut stats)
-        }
+    let attempt = match Stepper::<DenseJ>::new(scheme, 1) {
+        Stepper::Explicit => schemes::bs32_attempt(ode, y0, &ev, ctx, &mut stats),
+        Stepper::Implicit(mut r) => r.attempt(ode, (y0, &y0v, &mut ev), ctx, &mut stats),
     };
     match attempt.unwrap() {
         Attempt::Done { ratio, .. } | Attempt::Rejected { ratio } => ratio,
@@ -436,13 +504,8 @@ fn one_step_estimate(ode: &Ode, scheme: Scheme, h: f64) -> f64 {
 #[test]
 fn the_error_estimates_scale_as_the_controller_assumes() {
     let ric = riccati_ode();
-    for (scheme, stepper) in [
-        (Scheme::Explicit, Stepper::<DenseJ>::Explicit),
-        (
-            Scheme::LinearlyImplicit,
-            Stepper::Implicit(schemes::Ros2::new(1)),
-        ),
-    ] {
+    for scheme in [Scheme::Explicit, Scheme::LinearlyImplicit, Scheme::Ros34pw2] {
+        let stepper = Stepper::<DenseJ>::new(scheme, 1);
         let e: Vec<f64> = (4..=8)
             .map(|k| one_step_estimate(&ric, scheme, 0.5f64.powi(k)))
             .collect();
@@ -527,6 +590,40 @@ fn ros2_steps_a_stiff_problem_by_accuracy_the_explicit_scheme_by_stability() {
     assert!(
         (5.0..20.0).contains(&growth),
         "ROS2: steps x{growth:.2} for a tolerance 100 times smaller, expected about 10"
+    );
+}
+
+#[test]
+fn ros34pw2_steps_a_stiff_problem_by_accuracy_at_order_three() {
+    let (e_ex, acc_ex, _) = stiff_run(Scheme::Explicit, 1e-6, 1);
+    let (e2, acc2, rej2) = stiff_run(Scheme::LinearlyImplicit, 1e-6, 1);
+    let mut runs = Vec::new();
+    for tol in [1e-6, 1e-8] {
+        let (e, a, r) = stiff_run(Scheme::Ros34pw2, tol, 1);
+        eprintln!("ROS34PW2 at tolerance {tol:e}: {a} + {r} rejected, error {e:.2e}");
+        assert!(
+            e < 10.0 * tol,
+            "ROS34PW2: error {e:.2e} at tolerance {tol:e}"
+        );
+        // Printed, not asserted: the few rejections fall in the initial transient, where the
+        // step grows fourfold per step from 1e-6 (2 of 20 at 1e-6, 3 of 61 at 1e-8).
+        runs.push(a);
+    }
+    eprintln!(
+        "tolerance 1e-6: explicit {acc_ex} steps (error {e_ex:.2e}), ROS2 {acc2} + {rej2} \
+         (error {e2:.2e}), ROS34PW2 {}",
+        runs[0]
+    );
+    assert!(
+        runs[0] * 5 < acc_ex,
+        "ROS34PW2: {} steps, not bound by accuracy",
+        runs[0]
+    );
+    // Its estimate is O(h^3): the steps grow about as tolerance^(-1/3), 100^(1/3) = 4.6.
+    let growth = runs[1] as f64 / runs[0] as f64;
+    assert!(
+        (2.5..8.0).contains(&growth),
+        "ROS34PW2: steps x{growth:.2} for a tolerance 100 times smaller, expected about 4.6"
     );
 }
 

@@ -901,9 +901,9 @@ fn linearization_is_the_velocity_derivative_at_equilibrium() {
 /// (b) the implicit one takes far fewer steps (the explicit step is bound by the membrane
 /// stiffness, not by the tolerance); (c) with fixed steps h, h/2, h/4 its error against
 /// a tight reference falls at order 2.
-#[test]
-fn linearly_implicit_scheme_is_second_order_and_not_stiffness_bound() {
-    use rbcflow::sim::Scheme;
+/// The level-1 capsule of the scheme tests, in a weak shear (Ca = 0.01), stretched by 10 %
+/// along x at the start, and its run to `t_end` under `params` (end positions, statistics).
+fn stretched_capsule() -> (Model, Vec<Point>) {
     let spec = ShapeSpec {
         kind: ShapeKind::Biconcave,
         axis: Axis::Z,
@@ -924,25 +924,78 @@ fn linearly_implicit_scheme_is_second_order_and_not_stiffness_bound() {
         .iter()
         .map(|p| Point::new(1.1 * p.x, p.y / 1.1f64.sqrt(), p.z / 1.1f64.sqrt()))
         .collect();
-    let run = |params: StepParams, t_end: f64| {
-        let (s, stats) = integrate(
-            &model,
-            model.initial_state(&start),
-            0.0,
-            t_end,
-            &[],
-            &params,
-            |_| true,
-        )
-        .unwrap();
-        (s.positions, stats)
+    (model, start)
+}
+
+fn run_stretched(
+    (model, start): &(Model, Vec<Point>),
+    params: StepParams,
+    t_end: f64,
+) -> (Vec<Point>, rbcflow::sim::StepStats) {
+    let (s, stats) = integrate(
+        model,
+        model.initial_state(start),
+        0.0,
+        t_end,
+        &[],
+        &params,
+        |_| true,
+    )
+    .unwrap();
+    (s.positions, stats)
+}
+
+fn max_point_distance(a: &[Point], b: &[Point]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max)
+}
+
+/// The observed order of `scheme` with fixed steps `hs` (tolerance and displacement cap out
+/// of the way, `J` every step) on the stretched capsule to t* = 0.016, against an explicit
+/// run at tolerance 1e-10.
+fn fixed_step_order(
+    capsule: &(Model, Vec<Point>),
+    scheme: rbcflow::sim::Scheme,
+    hs: &[f64],
+) -> (f64, Vec<f64>) {
+    let t_end = 0.016;
+    let reference = StepParams {
+        tolerance: 1e-10,
+        ..StepParams::default()
     };
-    let diff = |a: &[Point], b: &[Point]| {
-        a.iter()
-            .zip(b)
-            .map(|(p, q)| (p - q).norm())
-            .fold(0.0, f64::max)
-    };
+    let (x_ref, _) = run_stretched(capsule, reference, t_end);
+    let errs: Vec<f64> = hs
+        .iter()
+        .map(|&h| {
+            let fixed = StepParams {
+                scheme,
+                tolerance: 1e9,
+                initial_step: h,
+                max_step: h,
+                cfl: 1e9,
+                jacobian_every: 1,
+                ..StepParams::default()
+            };
+            let (x, stats) = run_stretched(capsule, fixed, t_end);
+            let e = max_point_distance(&x, &x_ref);
+            println!(
+                "{scheme:?} fixed h = {h}: {} steps, error {e:.3e}",
+                stats.accepted
+            );
+            e
+        })
+        .collect();
+    (common::rate(hs, &errs), errs)
+}
+
+#[test]
+fn linearly_implicit_scheme_is_second_order_and_not_stiffness_bound() {
+    use rbcflow::sim::Scheme;
+    let capsule = stretched_capsule();
+    let run = |params: StepParams, t_end: f64| run_stretched(&capsule, params, t_end);
+    let diff = max_point_distance;
     let explicit = StepParams {
         tolerance: 1e-7,
         ..StepParams::default()
@@ -988,34 +1041,55 @@ fn linearly_implicit_scheme_is_second_order_and_not_stiffness_bound() {
     // absorbs. The approach to 2 is slow because `J` is not the exact Jacobian: ROS2 on the
     // scalar `y' = -y^2 + sin y` with a deliberately wrong constant `J = -5` shows the same
     // pre-asymptotic rates (1.66, 1.80; 1.90, 1.95 with the exact one).
-    let t_end = 0.016;
-    let (x_ref, _) = run(
-        StepParams {
-            tolerance: 1e-10,
-            ..explicit
-        },
-        t_end,
+    let (r, errs) = fixed_step_order(
+        &capsule,
+        Scheme::LinearlyImplicit,
+        &[0.002, 0.001, 0.0005, 0.00025],
     );
-    let mut errs = Vec::new();
-    let hs = [0.002, 0.001, 0.0005, 0.00025];
-    for &h in &hs {
-        let fixed = StepParams {
-            scheme: Scheme::LinearlyImplicit,
-            tolerance: 1e9,
-            initial_step: h,
-            max_step: h,
-            cfl: 1e9,
-            jacobian_every: 1,
-            ..StepParams::default()
-        };
-        let (x, stats) = run(fixed, t_end);
-        let e = diff(&x, &x_ref);
-        println!("fixed h = {h}: {} steps, error {e:.3e}", stats.accepted);
-        errs.push(e);
-    }
-    let r = common::rate(&hs, &errs);
     println!("ROS2 observed order {r:.2}");
     assert!(r > 1.7, "order {r}: {errs:?}");
+}
+
+/// ROS34PW2 on the same capsule: (a) at tolerance 1e-3 it agrees with the tight explicit
+/// reference at t* = 2.5 at least as well as ROS2 does, in fewer accepted steps (its
+/// estimate is O(h^3)); (b) with fixed steps its error falls faster than ROS2's order 2.
+#[test]
+fn ros34pw2_is_third_order_on_a_membrane_and_takes_longer_steps() {
+    use rbcflow::sim::Scheme;
+    let capsule = stretched_capsule();
+    let run = |params: StepParams, t_end: f64| run_stretched(&capsule, params, t_end);
+    let explicit = StepParams {
+        tolerance: 1e-7,
+        ..StepParams::default()
+    };
+    let adaptive = |scheme| StepParams {
+        scheme,
+        tolerance: 1e-3,
+        max_step: 1.0,
+        ..StepParams::default()
+    };
+    let (x_ref, _) = run(explicit, 2.5);
+    let (x2, s2) = run(adaptive(Scheme::LinearlyImplicit), 2.5);
+    let (x3, s3) = run(adaptive(Scheme::Ros34pw2), 2.5);
+    let (e2, e3) = (
+        max_point_distance(&x2, &x_ref),
+        max_point_distance(&x3, &x_ref),
+    );
+    println!(
+        "t* = 2.5, tolerance 1e-3: ROS2 {} steps (+{} rejected, {} evaluations), error {e2:.2e}; ROS34PW2 {} steps (+{} rejected, {} evaluations), error {e3:.2e}",
+        s2.accepted, s2.rejected, s2.evaluations, s3.accepted, s3.rejected, s3.evaluations
+    );
+    assert!(e3 <= e2, "ROS34PW2 error {e3:.2e} against ROS2's {e2:.2e}");
+    assert!(
+        s3.accepted < s2.accepted,
+        "ROS34PW2 {} steps against ROS2's {}",
+        s3.accepted,
+        s2.accepted
+    );
+    // Fixed steps, J every step, in the non-stiff range (as for ROS2 above).
+    let (r, errs) = fixed_step_order(&capsule, Scheme::Ros34pw2, &[0.004, 0.002, 0.001]);
+    println!("ROS34PW2 observed order {r:.2}");
+    assert!(r > 2.5, "order {r}: {errs:?}");
 }
 
 /// A run stopped half-way and resumed from its checkpoint ends where the uninterrupted run
