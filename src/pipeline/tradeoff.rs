@@ -660,9 +660,55 @@ const SETTING_COLORS: [crate::plot::Rgb; 8] = [
     crate::plot::Rgb(200, 60, 140),
 ];
 
+/// The glyph of the setting at place `g` of `[[tradeoff.settings]]`: its colour from
+/// [`SETTING_COLORS`], filled for the first eight settings and open for the next eight, so
+/// that no two of sixteen settings look alike.
+fn setting_series(g: usize, points: impl IntoIterator<Item = (f64, f64)>) -> crate::plot::Series {
+    use crate::plot::{Mark, Series};
+    let n = SETTING_COLORS.len();
+    let mark = if (g / n) % 2 == 0 {
+        Mark::Points
+    } else {
+        Mark::OpenPoints
+    };
+    Series::new(mark, SETTING_COLORS[g % n], points)
+}
+
+/// A panel without axes that holds only the legend of the settings drawn in `panels`
+/// (their series carry no point, so nothing but the legend is drawn).
+fn legend_panel(
+    spec: &TradeoffSpec,
+    st: &StudyTradeoff,
+    panels: &[crate::plot::Panel],
+) -> crate::plot::Panel {
+    use crate::plot::{Axis, Panel};
+    let drawn: std::collections::BTreeSet<&str> = panels
+        .iter()
+        .flat_map(|p| p.series.iter().filter_map(|s| s.label.as_deref()))
+        .collect();
+    let mut panel = Panel::new(
+        Axis::linear("").range(0.0, 1.0),
+        Axis::linear("").range(0.0, 1.0),
+    )
+    .legend(true);
+    panel.axes = false;
+    for r in &st.settings {
+        if !drawn.contains(r.label.as_str()) {
+            continue;
+        }
+        let g = spec
+            .settings
+            .iter()
+            .position(|x| x.name == r.setting)
+            .unwrap_or(0);
+        panel = panel.series(setting_series(g, std::iter::empty()).label(r.label.clone()));
+    }
+    panel
+}
+
 /// `tradeoff-STUDY.png` and `.svg` in `dir`: one panel per observable, its error against
 /// the wall time of the setting's runs (log-log), one point per setting in the setting's
-/// colour (the legend of the first panel), the Pareto front dashed. Points of error 0 (the
+/// colour (the legend in a slot of its own), the Pareto front dashed. Points of error 0 (the
 /// reference, or a categorical observable that agrees) cannot be drawn on a log axis and
 /// are left to the table.
 pub fn render(
@@ -769,9 +815,7 @@ pub fn render(
                     .iter()
                     .position(|x| x.name == st.settings[*k].setting)
                     .unwrap_or(*k);
-                let color = SETTING_COLORS[g % SETTING_COLORS.len()];
-                panel =
-                    panel.series(Series::points(color, [*p]).label(st.settings[*k].label.clone()));
+                panel = panel.series(setting_series(g, [*p]).label(st.settings[*k].label.clone()));
             }
             panels.push(panel);
         }
@@ -780,12 +824,10 @@ pub fn render(
             out.push(outcome);
             continue;
         }
-        // The legend on the panel that draws the most settings (a panel of a regime may
-        // draw only the one that disagrees).
-        let fullest = (0..panels.len())
-            .max_by_key(|&i| (panels[i].series.len(), std::cmp::Reverse(i)))
-            .expect("non-empty");
-        panels[fullest].legend = true;
+        // The legend of every drawn setting in a slot of its own, so that it covers no
+        // data (with ten and more settings it is as tall as a panel).
+        let key = legend_panel(spec, st, &panels);
+        panels.push(key);
         let cols = panels.len().min(3);
         let rows = panels.len().div_ceil(cols);
         let mut fig = Figure::new(rows, cols)

@@ -110,7 +110,18 @@ fn plan_panel(
             .chain(panel.fills.iter().flat_map(|f| f.points.iter()))
             .filter(|p| admitted(p))
     };
-    if all_points().next().is_none() {
+    // A legend panel (no axes, a legend, labelled series without points, both ranges
+    // given) draws only its legend: a figure's key in a free slot of its grid.
+    let legend_only = !panel.axes
+        && panel.legend
+        && xr.is_some()
+        && yr.is_some()
+        && !panel.series.is_empty()
+        && panel
+            .series
+            .iter()
+            .all(|s| s.label.is_some() && s.points.is_empty());
+    if all_points().next().is_none() && !legend_only {
         return Err(PlotError::EmptyPanel { panel: index });
     }
     let within = |v: f64, r: Option<(f64, f64)>| r.is_none_or(|(lo, hi)| v >= lo && v <= hi);
@@ -162,7 +173,7 @@ fn plan_panel(
             !scale::visible_points(&s.points, scales, x, y).is_empty()
                 || !scale::line_pieces(&s.points, scales, x, y).is_empty()
         });
-    if !drawable {
+    if !drawable && !legend_only {
         return Err(PlotError::EmptyPanel { panel: index });
     }
     // Ticks decide the width of the y label area, which decides the box, which (with

@@ -217,6 +217,39 @@ fn a_panel_without_drawable_data_is_an_error_and_nothing_is_written() {
     assert!(!dir.exists(), "no file or directory written");
 }
 
+/// A legend panel (no axes, both ranges given, labelled series without points) draws its
+/// legend; the same panel with its axes on, or with an unlabelled series, is still empty.
+#[test]
+fn a_legend_panel_draws_only_its_legend() {
+    let dir = scratch("legend");
+    let (png, svg) = (dir.join("l.png"), dir.join("l.svg"));
+    let good = Panel::new(Axis::linear("x"), Axis::linear("y"))
+        .series(Series::line(colors::BLACK, wave(0.0)));
+    let key = |axes: bool, labelled: bool| {
+        let mut p = Panel::new(
+            Axis::linear("").range(0.0, 1.0),
+            Axis::linear("").range(0.0, 1.0),
+        )
+        .legend(true);
+        p.axes = axes;
+        let s = Series::points(colors::BLACK, std::iter::empty());
+        p.series(if labelled { s.label("setting A") } else { s })
+    };
+    let fig = Figure::new(1, 2)
+        .panel(good.clone())
+        .panel(key(false, true));
+    render(&fig, &png, &svg).unwrap();
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("setting A"));
+    for (axes, labelled) in [(true, true), (false, false)] {
+        let fig = Figure::new(1, 2)
+            .panel(good.clone())
+            .panel(key(axes, labelled));
+        let err = render(&fig, &png, &svg).unwrap_err();
+        assert!(matches!(err, PlotError::EmptyPanel { panel: 1 }), "{err}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 #[test]
 fn a_non_finite_point_leaves_a_gap_in_the_line() {
     let dir = scratch("gap");
