@@ -660,11 +660,20 @@ const SETTING_COLORS: [crate::plot::Rgb; 8] = [
     crate::plot::Rgb(200, 60, 140),
 ];
 
-/// The glyph of the setting at place `g` of `[[tradeoff.settings]]`: its colour from
-/// [`SETTING_COLORS`], filled for the first eight settings and open for the next eight, so
-/// that no two of sixteen settings look alike.
-fn setting_series(g: usize, points: impl IntoIterator<Item = (f64, f64)>) -> crate::plot::Series {
+/// The glyph of the setting `name` by its place `g` in `[[tradeoff.settings]]` (one glyph
+/// per setting in every figure): its colour from [`SETTING_COLORS`], filled for the first
+/// eight settings and open for the next eight, so that no two of sixteen look alike.
+fn setting_series(
+    spec: &TradeoffSpec,
+    name: &str,
+    points: impl IntoIterator<Item = (f64, f64)>,
+) -> crate::plot::Series {
     use crate::plot::{Mark, Series};
+    let g = spec
+        .settings
+        .iter()
+        .position(|x| x.name == name)
+        .unwrap_or(0);
     let n = SETTING_COLORS.len();
     let mark = if (g / n) % 2 == 0 {
         Mark::Points
@@ -696,12 +705,8 @@ fn legend_panel(
         if !drawn.contains(r.label.as_str()) {
             continue;
         }
-        let g = spec
-            .settings
-            .iter()
-            .position(|x| x.name == r.setting)
-            .unwrap_or(0);
-        panel = panel.series(setting_series(g, std::iter::empty()).label(r.label.clone()));
+        panel = panel
+            .series(setting_series(spec, &r.setting, std::iter::empty()).label(r.label.clone()));
     }
     panel
 }
@@ -808,14 +813,8 @@ pub fn render(
                 panel = panel.ref_line(line);
             }
             for (k, p) in &pts {
-                // The setting's place in [[tradeoff.settings]]: one colour per setting in
-                // every figure.
-                let g = spec
-                    .settings
-                    .iter()
-                    .position(|x| x.name == st.settings[*k].setting)
-                    .unwrap_or(*k);
-                panel = panel.series(setting_series(g, [*p]).label(st.settings[*k].label.clone()));
+                let r = &st.settings[*k];
+                panel = panel.series(setting_series(spec, &r.setting, [*p]).label(r.label.clone()));
             }
             panels.push(panel);
         }
