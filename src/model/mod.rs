@@ -199,7 +199,10 @@ pub const MESH_LAW: HyperelasticLaw = HyperelasticLaw::Skalak {
 /// control mesh sound to t* = 34 (smallest angle 17 degrees) but its tangential motion
 /// then outruns the lipid 4-18 times (steps 0.01); `k = 0.1` runs with steps of 0.1-0.3
 /// but lets the control mesh degenerate (smallest angle 1.6 degrees at t* = 31). The
-/// default keeps the mesh; which regulariser does both is open.
+/// default keeps the mesh; `k = 0.3` does both there (to t* = 288, where the level-2
+/// volume flux, not the mesh, stopped it; the transition study sets it for its vesicle:
+/// docs/design.md "The vesicle in the tumbling and transition studies"), and `k = 1`
+/// carries the tumbling vesicle through two full turns.
 pub const DEFAULT_MESH_RELAXATION: f64 = 1.0;
 
 /// A complete model: kind, layers, coupling, viscosity ratio.
@@ -295,11 +298,10 @@ impl ModelParams {
             reference: ReferenceKind::Initial,
             reference_symmetry: Symmetry::Axisymmetric,
             area_relaxation: 0.0,
-            // Normal for every kind, the vesicle included: the regularised mesh does not yet
-            // carry the vesicle through the transition point (it fails at t* = 34 instead
-            // of 11.4, at ~5x the cost; docs/design.md, "The vesicle at the transition
-            // point"), so it is the scene's choice (`vesicle_mesh = "regularised"`), not
-            // the default, and the cached vesicle runs keep their keys.
+            // Normal for every kind, the vesicle included: the regularised mesh is the
+            // scene's choice (`vesicle_mesh = "regularised"`, which every shear study of
+            // pipeline.toml makes), not the default, so that the cached vesicle runs keep
+            // their keys (docs/design.md, "The vesicle at the transition point").
             vesicle_mesh: VesicleMesh::Normal,
             mesh_relaxation: None,
         }
