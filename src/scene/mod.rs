@@ -297,6 +297,10 @@ pub struct TimeSection {
     /// default false; [`crate::sim::StepParams::volume_projection`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub volume_projection: Option<bool>,
+    /// Project onto the initial area too (default: true for a projected incompressible
+    /// bilayer, vesicle or vesicle-capsule; [`crate::sim::StepParams::area_projection`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub area_projection: Option<bool>,
 }
 
 /// `[output]`.
@@ -850,6 +854,29 @@ impl Scene {
             scheme: t.scheme.unwrap_or(d.scheme),
             jacobian_every: d.jacobian_every,
             volume_projection: t.volume_projection.unwrap_or(d.volume_projection),
+            area_projection: false,
+        };
+        // An incompressible bilayer's area is an invariant like its volume: projected, both
+        // are kept (along dV/dX alone the area would move; src/sim/mod.rs).
+        let incompressible = model.kind.incompressible_bilayer();
+        steps.area_projection = match t.area_projection {
+            Some(true) if !incompressible => {
+                return Err(SceneError::Inconsistent {
+                    key: "time.area_projection".into(),
+                    message: format!(
+                        "true needs an incompressible bilayer (model.kind \"vesicle\" or \"vesicle-capsule\"), whose area is an invariant; model.kind is \"{}\"",
+                        model.kind.name()
+                    ),
+                })
+            }
+            Some(true) if !steps.volume_projection => {
+                return Err(SceneError::Inconsistent {
+                    key: "time.area_projection".into(),
+                    message: "true needs time.volume_projection = true (the area is projected with the volume)".into(),
+                })
+            }
+            Some(v) => v,
+            None => steps.volume_projection && incompressible,
         };
         if steps.volume_projection && !steps.scheme.is_linearly_implicit() {
             return Err(SceneError::Inconsistent {

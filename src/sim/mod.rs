@@ -60,6 +60,13 @@
 //! tolerance 1e-3 loses 1.2 % of its volume per flip to the time scheme (its velocities'
 //! own flux is 5e-6 per t*), and stops on the 5 % limit at t* = 346.
 //!
+//! With `area_projection` (an incompressible bilayer, whose area is an invariant too) the
+//! step is moved onto both, `y <- y + mu_V dV/dy + mu_A dA/dy` with `(mu_V, mu_A)` by
+//! simplified Newton on the two constraints (the smallest change of `y` that restores
+//! both). Along `dV/dy` alone the area would move: the level-2 transition vesicle, whose
+//! velocities lose 2.2e-4 of the volume per t*, gained 8e-3 of its area in 100 t* that
+//! way (docs/design.md, "The vesicle in the tumbling and transition studies").
+//!
 //! # Failure
 //!
 //! A run stops with [`SimError::Diverged`] naming time, step and quantity when a velocity
@@ -141,6 +148,12 @@ pub struct StepParams {
     /// is unchanged.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub volume_projection: bool,
+    /// With the volume, project onto the initial area too ("Volume projection" in the
+    /// module documentation): for a system whose area is an invariant (an incompressible
+    /// bilayer), where a projection along `dV/dy` alone would move the area. Needs
+    /// `volume_projection`. Default false, and then absent from the serialised parameters.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub area_projection: bool,
 }
 
 impl Default for StepParams {
@@ -157,6 +170,7 @@ impl Default for StepParams {
             scheme: Scheme::Explicit,
             jacobian_every: 4,
             volume_projection: false,
+            area_projection: false,
         }
     }
 }
@@ -230,6 +244,12 @@ impl StepParams {
             1.0,
             !self.volume_projection || self.scheme.is_linearly_implicit(),
             "true only with a linearly implicit scheme (linearly-implicit, ros34pw2)",
+        )?;
+        check(
+            "area_projection",
+            1.0,
+            !self.area_projection || self.volume_projection,
+            "true only with volume_projection",
         )
     }
 }
@@ -293,6 +313,10 @@ pub struct StepStats {
     /// errors). 0 without projection; absent from older checkpoints: read as 0.
     #[serde(default)]
     pub volume_projected: f64,
+    /// Area projection: the signed sum of the area changes it applied, over `A0`. 0
+    /// without it; absent from older checkpoints: read as 0.
+    #[serde(default)]
+    pub area_projected: f64,
     /// Volume projection: `int (1/V0) dV/dt dt` with `dV/dt = grad V . F` of the computed
     /// rates (the flux error of the velocity field alone, trapezoidal over the accepted
     /// steps), to which the volume limit applies when the volume is projected. 0 without
@@ -466,6 +490,7 @@ pub fn integrate_resumed<S: System>(
             t,
             step: step_no,
             volume_target: params.volume_projection.then_some(volume0),
+            area_target: params.area_projection.then_some(area0),
         };
         let outcome = match &mut stepper {
             Stepper::Explicit => schemes::bs32_attempt(system, &y, &ev, ctx, &mut stats)?,
@@ -586,37 +611,87 @@ pub fn integrate_resumed<S: System>(
 const PROJECTION_ITERATIONS: usize = 8;
 const PROJECTION_TOL: f64 = 1e-14;
 
-/// The standard projection onto the volume `target` (Hairer, Lubich & Wanner, *Geometric
-/// Numerical Integration*, IV.4): `y <- y + mu g` with `g = dV/dy` at the unprojected `y`
-/// and `mu` by simplified Newton on `V(y + mu g) = target`, `mu <- mu + (target - V)/|g|^2`
-/// (the smallest change of `y` that restores the volume; a correction of relative size
-/// `d` converges by a factor ~`d` per iteration). Returns the volume change it made,
-/// `None` for a system without a volume.
-fn project_volume<S: System>(
+/// What a projection changed: the volume and (area projection) the area, absolute.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Projected {
+    pub volume: f64,
+    pub area: f64,
+}
+
+/// The standard projection onto the invariants (Hairer, Lubich & Wanner, *Geometric
+/// Numerical Integration*, IV.4): `y <- y + sum_k mu_k g_k` with `g_k` the gradients of
+/// the constrained quantities (the volume; with `area_target` the area too) at the
+/// unprojected `y`, and `mu` by simplified Newton on `Q_k(y + sum mu g) = target_k`,
+/// `mu <- mu + G^-1 (target - Q)` with the Gram matrix `G_kl = g_k . g_l` (one constraint:
+/// `mu <- mu + (target - V)/|g|^2`). It is the smallest change of `y` that restores them;
+/// a correction of relative size `d` converges by a factor ~`d` per iteration. `None` for
+/// a system without a volume, or without an area when one is asked for.
+fn project_invariants<S: System>(
     system: &S,
     y: &mut [f64],
-    target: f64,
-) -> Result<Option<f64>, ModelError> {
-    let Some((v_start, g)) = system.volume_gradient(y)? else {
+    volume_target: f64,
+    area_target: Option<f64>,
+) -> Result<Option<Projected>, ModelError> {
+    let Some((v_start, gv)) = system.volume_gradient(y)? else {
         return Ok(None);
     };
-    let gg: f64 = g.iter().map(|x| x * x).sum();
+    let area = match area_target {
+        None => None,
+        Some(target) => match system.area_gradient(y)? {
+            Some((a, ga)) => Some((target, a, ga)),
+            None => return Ok(None),
+        },
+    };
+    let dot = |a: &[f64], b: &[f64]| -> f64 { a.iter().zip(b).map(|(x, z)| x * z).sum() };
+    let gvv = dot(&gv, &gv);
     let base = y.to_vec();
-    let (mut v, mut mu) = (v_start, 0.0);
+    let (mut v, mut mu_v) = (v_start, 0.0);
+    let Some((a_target, a_start, ga)) = area else {
+        // The volume alone.
+        for _ in 0..PROJECTION_ITERATIONS {
+            if (v - volume_target).abs() <= PROJECTION_TOL * volume_target.abs() || gvv == 0.0 {
+                break;
+            }
+            mu_v += (volume_target - v) / gvv;
+            for ((yi, bi), gi) in y.iter_mut().zip(&base).zip(&gv) {
+                *yi = bi + mu_v * gi;
+            }
+            v = match system.volume_gradient(y)? {
+                Some((v, _)) => v,
+                None => return Ok(None),
+            };
+        }
+        return Ok(Some(Projected {
+            volume: v - v_start,
+            area: 0.0,
+        }));
+    };
+    // Volume and area: G = [[gv.gv, gv.ga], [ga.gv, ga.ga]], solved by Cramer's rule.
+    let (gva, gaa) = (dot(&gv, &ga), dot(&ga, &ga));
+    let det = gvv * gaa - gva * gva;
+    let (mut a, mut mu_a) = (a_start, 0.0);
     for _ in 0..PROJECTION_ITERATIONS {
-        if (v - target).abs() <= PROJECTION_TOL * target.abs() || gg == 0.0 {
+        let (rv, ra) = (volume_target - v, a_target - a);
+        if (rv.abs() <= PROJECTION_TOL * volume_target.abs()
+            && ra.abs() <= PROJECTION_TOL * a_target.abs())
+            || !(det > 0.0)
+        {
             break;
         }
-        mu += (target - v) / gg;
-        for ((yi, bi), gi) in y.iter_mut().zip(&base).zip(&g) {
-            *yi = bi + mu * gi;
+        mu_v += (gaa * rv - gva * ra) / det;
+        mu_a += (gvv * ra - gva * rv) / det;
+        for (((yi, bi), gvi), gai) in y.iter_mut().zip(&base).zip(&gv).zip(&ga) {
+            *yi = bi + mu_v * gvi + mu_a * gai;
         }
-        v = match system.volume_gradient(y)? {
-            Some((v, _)) => v,
-            None => return Ok(None),
-        };
+        match (system.volume_gradient(y)?, system.area_gradient(y)?) {
+            (Some((v1, _)), Some((a1, _))) => (v, a) = (v1, a1),
+            _ => return Ok(None),
+        }
     }
-    Ok(Some(v - v_start))
+    Ok(Some(Projected {
+        volume: v - v_start,
+        area: a - a_start,
+    }))
 }
 
 /// `dV/dt = (dV/dy) . F(y)` of `evaluation` at `y` (0 for a system without a volume).

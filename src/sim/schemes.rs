@@ -17,6 +17,8 @@ pub(super) struct StepContext {
     pub step: usize,
     /// The volume an accepted step is projected onto (`None`: no projection).
     pub volume_target: Option<f64>,
+    /// The area it is projected onto with the volume (`None`: the volume alone).
+    pub area_target: Option<f64>,
 }
 
 /// What an attempted step produced (`E`: the system's evaluation).
@@ -406,6 +408,7 @@ impl<J: Jacobian> Rosenbrock<J> {
             t,
             step,
             volume_target,
+            area_target,
         } = ctx;
         if self.lin.is_none() || self.age >= self.every {
             let lin = system
@@ -444,15 +447,17 @@ impl<J: Jacobian> Rosenbrock<J> {
         }
         // Accepted: projected before its evaluation, which is then the next step's `F(y_n)`.
         if let Some(target) = volume_target {
-            let applied = super::project_volume(system, &mut y_new, target).map_err(|source| {
-                SimError::Model {
+            let applied = super::project_invariants(system, &mut y_new, target, area_target)
+                .map_err(|source| SimError::Model {
                     time: t + h,
                     step,
                     source,
+                })?;
+            if let Some(d) = applied {
+                stats.volume_projected += d.volume / target;
+                if let Some(a0) = area_target {
+                    stats.area_projected += d.area / a0;
                 }
-            })?;
-            if let Some(dv) = applied {
-                stats.volume_projected += dv / target;
             }
         }
         // This step ages `J` by one: keep the operator if `J` is due next.

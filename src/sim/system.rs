@@ -57,6 +57,13 @@ pub trait System {
         let _ = y;
         Ok(None)
     }
+    /// The area `A(y)` of [`Self::area_volume`] with its gradient `dA/dy`, for the area
+    /// projection ([`super::StepParams::area_projection`]); `None` for a system without an
+    /// area.
+    fn area_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
+        let _ = y;
+        Ok(None)
+    }
     /// What the component `index` of `y` is, for the report of a non-finite value.
     fn component_name(&self, index: usize) -> &'static str;
 }
@@ -144,19 +151,13 @@ impl System for Model {
     /// `dV/dX_i = int phi_i n dA` over the positions `X` (exact for the discrete surface,
     /// [`crate::membrane::area::volume`]); zero along the bilayer reference map.
     fn volume_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
-        let quad = self.quadrature();
-        let n = quad.n_control();
-        let x: Vec<Point> = y[..3 * n]
-            .chunks_exact(3)
-            .map(|c| Point::new(c[0], c[1], c[2]))
-            .collect();
-        let mut w = vec![Point::zeros(); n];
-        let v = crate::membrane::area::volume(quad, &x, Some(&mut w))?;
-        let mut g = vec![0.0; y.len()];
-        for (gi, wi) in g.chunks_exact_mut(3).zip(&w) {
-            gi.copy_from_slice(&[wi.x, wi.y, wi.z]);
-        }
-        Ok(Some((v, g)))
+        position_gradient(self, y, crate::membrane::area::volume).map(Some)
+    }
+
+    /// `dA/dX_i` over the positions `X` (exact for the discrete surface,
+    /// [`crate::membrane::area::area`]); zero along the bilayer reference map.
+    fn area_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
+        position_gradient(self, y, crate::membrane::area::area).map(Some)
     }
 
     /// `y = [X | R]` ([`State::flatten`]): positions first, then the bilayer reference map.
@@ -199,4 +200,30 @@ impl Solve for ImplicitSolver {
     fn solve(&self, b: &[f64]) -> Vec<f64> {
         ImplicitSolver::solve(self, b)
     }
+}
+
+/// A surface measure `Q(X)` (volume or area, with its gradient over the control points)
+/// of the positions in `y = [X | R]`, with `dQ/dy` as long as `y` (zero along `R`).
+fn position_gradient(
+    model: &Model,
+    y: &[f64],
+    measure: fn(
+        &crate::membrane::MembraneQuadrature,
+        &[Point],
+        Option<&mut [Point]>,
+    ) -> Result<f64, crate::membrane::MembraneError>,
+) -> Result<(f64, Vec<f64>), ModelError> {
+    let quad = model.quadrature();
+    let n = quad.n_control();
+    let x: Vec<Point> = y[..3 * n]
+        .chunks_exact(3)
+        .map(|c| Point::new(c[0], c[1], c[2]))
+        .collect();
+    let mut w = vec![Point::zeros(); n];
+    let q = measure(quad, &x, Some(&mut w))?;
+    let mut g = vec![0.0; y.len()];
+    for (gi, wi) in g.chunks_exact_mut(3).zip(&w) {
+        gi.copy_from_slice(&[wi.x, wi.y, wi.z]);
+    }
+    Ok((q, g))
 }

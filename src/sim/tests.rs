@@ -27,6 +27,8 @@ struct Ode {
     exact: fn(f64) -> Vec<f64>,
     /// An invariant with its gradient, standing for the volume (`None`: no volume).
     volume: Option<fn(&[f64]) -> (f64, Vec<f64>)>,
+    /// A second invariant standing for the area (`None`: no area).
+    area: Option<fn(&[f64]) -> (f64, Vec<f64>)>,
 }
 
 /// The rotation with the linearisation `jacobian`.
@@ -37,6 +39,7 @@ fn rotation_ode(jacobian: fn(&[f64]) -> Vec<f64>) -> Ode {
         y0: &[1.0, 0.0],
         exact: rotation_exact,
         volume: None,
+        area: None,
     }
 }
 
@@ -48,6 +51,7 @@ fn riccati_ode() -> Ode {
         y0: &[1.0],
         exact: riccati_exact,
         volume: None,
+        area: None,
     }
 }
 
@@ -112,6 +116,9 @@ impl System for Ode {
     }
     fn volume_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
         Ok(self.volume.map(|v| v(y)))
+    }
+    fn area_gradient(&self, y: &[f64]) -> Result<Option<(f64, Vec<f64>)>, ModelError> {
+        Ok(self.area.map(|a| a(y)))
     }
     fn component_name(&self, _: usize) -> &'static str {
         "y"
@@ -409,6 +416,103 @@ fn volume_projection_keeps_the_invariant_and_the_order() {
     ));
 }
 
+/// The rotation in `(y0, y1)` with `y2` at rest: `V = |y|^2` and `A = y0^2 + y1^2` are both
+/// invariants (`V - A = y2^2`), standing for a vesicle's volume and area.
+fn rotation_3(y: &[f64]) -> Vec<f64> {
+    vec![y[1], -y[0], 0.0]
+}
+fn rotation_3_j(_: &[f64]) -> Vec<f64> {
+    vec![0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+}
+fn rotation_3_exact(t: f64) -> Vec<f64> {
+    vec![t.cos(), -t.sin(), 0.5]
+}
+fn rotation_3_volume(y: &[f64]) -> (f64, Vec<f64>) {
+    let v = y.iter().map(|x| x * x).sum();
+    (v, y.iter().map(|x| 2.0 * x).collect())
+}
+fn rotation_3_area(y: &[f64]) -> (f64, Vec<f64>) {
+    (y[0] * y[0] + y[1] * y[1], vec![2.0 * y[0], 2.0 * y[1], 0.0])
+}
+
+#[test]
+fn area_projection_keeps_both_invariants_where_the_volume_alone_does_not() {
+    let ode = Ode {
+        rate: rotation_3,
+        jacobian: rotation_3_j,
+        y0: &[1.0, 0.0, 0.5],
+        exact: rotation_3_exact,
+        volume: Some(rotation_3_volume),
+        area: Some(rotation_3_area),
+    };
+    let li = Scheme::LinearlyImplicit;
+    let h = 0.125;
+    let run = |area_projection: bool| {
+        let params = StepParams {
+            volume_projection: true,
+            area_projection,
+            ..fixed(h, li, 1)
+        };
+        let (mut worst_v, mut worst_a) = (0.0f64, 0.0f64);
+        let (_, stats) = integrate(&ode, ode.y0.to_vec(), 0.0, 1.0, &[], &params, |c| {
+            worst_v = worst_v.max((rotation_3_volume(c.state).0 - 1.25).abs());
+            worst_a = worst_a.max((rotation_3_area(c.state).0 - 1.0).abs());
+            true
+        })
+        .expect("the run ends");
+        (worst_v, worst_a, stats)
+    };
+    // The volume alone: kept, but the step's loss in (y0, y1) is partly restored through y2,
+    // and the area is left short.
+    let (v_only, a_off, _) = run(false);
+    eprintln!("volume projected: |V - V0| <= {v_only:.1e}, |A - A0| up to {a_off:.3e}");
+    assert!(v_only < 1e-14, "volume off by {v_only:e}");
+    assert!(a_off > 1e-3, "the area should move: {a_off:e}");
+    // Both: kept to rounding; each step loses 1 - |R(ih)|^2 of A (and of V), which the
+    // projection restores, without touching y2 (V - A = y2^2 holds already).
+    let (v_both, a_both, stats) = run(true);
+    eprintln!(
+        "volume and area projected: |V - V0| <= {v_both:.1e}, |A - A0| <= {a_both:.1e}, sums {:.6e} (V), {:.6e} (A)",
+        stats.volume_projected, stats.area_projected
+    );
+    assert!(v_both < 1e-14 && a_both < 1e-14, "{v_both:e}, {a_both:e}");
+    let restored = 8.0 * (1.0 - ros2_gain_squared(h));
+    assert!(
+        (stats.area_projected - restored).abs() < 1e-13,
+        "area projections {:e} against the step losses {restored:e}",
+        stats.area_projected
+    );
+    assert!(
+        (stats.volume_projected - restored / 1.25).abs() < 1e-13,
+        "volume projections {:e} against {:e}",
+        stats.volume_projected,
+        restored / 1.25
+    );
+    // Still of order 2.
+    let projected = |h| StepParams {
+        volume_projection: true,
+        area_projection: true,
+        ..fixed(h, li, 1)
+    };
+    assert_order(
+        "ROS2 rotation, volume and area projected",
+        orders_of(&ode, projected),
+        2.0,
+    );
+    // Without the volume projection it is refused.
+    let alone = StepParams {
+        area_projection: true,
+        ..fixed(h, li, 1)
+    };
+    assert!(matches!(
+        alone.validate(),
+        Err(SimError::InvalidParameter {
+            name: "area_projection",
+            ..
+        })
+    ));
+}
+
 /// `y' = a y`, `a = GROWTH`: a "volume" `V = y` with the flux `dV/dt = a y`.
 const GROWTH: f64 = 0.01;
 fn growth(y: &[f64]) -> Vec<f64> {
@@ -432,6 +536,7 @@ fn projected_runs_integrate_the_flux_and_stop_on_it() {
         y0: &[1.0],
         exact: growth_exact,
         volume: Some(growth_volume),
+        area: None,
     };
     let params = StepParams {
         volume_projection: true,
@@ -488,6 +593,7 @@ fn one_step_estimate(ode: &Ode, scheme: Scheme, h: f64) -> f64 {
         t: 0.0,
         step: 1,
         volume_target: None,
+        area_target: None,
     };
     let y0v = y0.to_vec();
     let mut ev = ode.evaluate(&y0v, None, false).unwrap();
@@ -529,6 +635,7 @@ fn stiff_run(scheme: Scheme, tol: f64, jacobian_every: usize) -> (f64, usize, us
         y0: &[1.0, 0.0],
         exact: stiff_exact,
         volume: None,
+        area: None,
     };
     let params = StepParams {
         tolerance: tol,

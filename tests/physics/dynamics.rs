@@ -303,6 +303,48 @@ fn volume_projection_needs_the_linearly_implicit_scheme() {
     let off = Scene::from_toml(BASE).unwrap().resolve().unwrap();
     let text = serde_json::to_string(&off).unwrap();
     assert!(!text.contains("volume_projection"), "{text}");
+    // A capsule's area is free: projected, its area is not (and the key stays as it was).
+    assert!(!resolved.steps.area_projection);
+    assert!(!serde_json::to_string(&resolved)
+        .unwrap()
+        .contains("area_projection"));
+    let e = scene_error(&ok.replacen("end = 1.0", "end = 1.0\narea_projection = true", 1));
+    assert!(
+        e.contains("time.area_projection") && e.contains("incompressible"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_projected_incompressible_bilayer_keeps_its_area_too() {
+    let projected = BASE.replacen(
+        "end = 1.0",
+        "end = 1.0\nvolume_projection = true\nscheme = \"linearly-implicit\"",
+        1,
+    );
+    for kind in ["vesicle", "vesicle-capsule"] {
+        let text = projected.replacen("kind = \"capsule\"", &format!("kind = \"{kind}\""), 1);
+        let r = Scene::from_toml(&text).unwrap().resolve().unwrap();
+        assert!(
+            r.steps.area_projection,
+            "{kind}: the area is projected by default"
+        );
+        let off = text.replacen("end = 1.0", "end = 1.0\narea_projection = false", 1);
+        let r = Scene::from_toml(&off).unwrap().resolve().unwrap();
+        assert!(
+            !r.steps.area_projection,
+            "{kind}: area_projection = false is kept"
+        );
+        // Without the volume projection it is refused, naming the key.
+        let alone = BASE
+            .replacen("kind = \"capsule\"", &format!("kind = \"{kind}\""), 1)
+            .replacen("end = 1.0", "end = 1.0\narea_projection = true", 1);
+        let e = scene_error(&alone);
+        assert!(
+            e.contains("time.area_projection") && e.contains("volume_projection"),
+            "{e}"
+        );
+    }
 }
 
 #[test]
@@ -1392,6 +1434,62 @@ fn incompressible_bilayer_keeps_its_area_under_fast_sliding() {
     assert!((last.t - 1.0).abs() < 1e-9);
     assert!(slide > 0.3, "the case should slide fast: {slide:e}");
     assert!(worst < 1e-4, "area drift {worst:e}");
+}
+
+/// The area projection (`[time] area_projection`, `rbcflow::sim` "Volume projection") on a
+/// level-1 vesicle in shear at lambda = 0.4 over 1 t*: projected with the volume alone its area
+/// moves (the projection along `dV/dX` is not tangent to the area constraint); projected
+/// onto both, volume and area stay at `V0` and `A0` to rounding after every step.
+#[test]
+fn area_projection_keeps_a_sheared_vesicles_area_and_volume() {
+    use rbcflow::sim::{Scheme, System};
+    let mut params = ModelParams::paper(ModelKind::Vesicle);
+    params.vesicle_mesh = rbcflow::model::VesicleMesh::Regularised;
+    let (shape, model) = discocyte_in(params, BackgroundFlow::Shear { rate: 0.5 });
+    let measure = |s: &rbcflow::model::State| model.area_volume(s).unwrap().unwrap();
+    let (a0, v0) = measure(&model.initial_state(&shape.control));
+    let run = |area_projection: bool| {
+        let params = StepParams {
+            scheme: Scheme::LinearlyImplicit,
+            tolerance: 1e-3,
+            max_step: 0.5,
+            volume_projection: true,
+            area_projection,
+            // Level 1 under-resolves a vesicle: its velocities' flux error reaches 5 % of
+            // the volume by t* ~ 2.7 here; the limit is not what this test is about.
+            max_volume_drift: 0.5,
+            ..StepParams::default()
+        };
+        let (mut worst_v, mut worst_a) = (0.0f64, 0.0f64);
+        let (_, stats) = integrate(
+            &model,
+            model.initial_state(&shape.control),
+            0.0,
+            1.0,
+            &[],
+            &params,
+            |c| {
+                let (a, v) = measure(c.state);
+                worst_v = worst_v.max((v / v0 - 1.0).abs());
+                worst_a = worst_a.max((a / a0 - 1.0).abs());
+                true
+            },
+        )
+        .unwrap();
+        (worst_v, worst_a, stats)
+    };
+    let (v1, a1, s1) = run(false);
+    let (v2, a2, s2) = run(true);
+    println!(
+        "level-1 vesicle, 1 t*: volume projected: |V/V0 - 1| <= {v1:.1e}, |A/A0 - 1| up to {a1:.2e} ({} steps, projections {:.2e}); volume and area: {v2:.1e}, {a2:.1e} ({} steps, projections {:.2e} V, {:.2e} A)",
+        s1.accepted, s1.volume_projected, s2.accepted, s2.volume_projected, s2.area_projected
+    );
+    assert!(v1 < 1e-12 && v2 < 1e-12, "volume: {v1:e}, {v2:e}");
+    assert!(a2 < 1e-12, "area projected: |A/A0 - 1| reached {a2:e}");
+    assert!(
+        a1 > 10.0 * a2.max(1e-12),
+        "projected along dV/dX alone the area should move measurably: {a1:e}"
+    );
 }
 
 /// The volume projection (`[time] volume_projection`, `rbcflow::sim` "Volume projection")
