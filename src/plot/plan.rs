@@ -176,6 +176,9 @@ fn plan_panel(
     if !drawable && !legend_only {
         return Err(PlotError::EmptyPanel { panel: index });
     }
+    if legend_only {
+        return plan_legend_only(panel, index, cell, scales, (x, y));
+    }
     // Ticks decide the width of the y label area, which decides the box, which (with
     // equal_aspect) decides the ranges: two rounds settle it.
     let mut y_label_area = layout::Y_LABEL_AREA_MIN;
@@ -224,6 +227,48 @@ fn plan_panel(
         x_ticks,
         y_ticks,
         legend_corner,
+    })
+}
+
+/// A legend panel: no tick labels, so the plot box takes the cell's width, and the legend
+/// goes to the upper left corner. plotters places a legend wider than its box at a
+/// negative offset, clipped, with its glyphs over its labels: such a key is refused, naming
+/// its widest label, rather than drawn broken.
+fn plan_legend_only(
+    panel: &Panel,
+    index: usize,
+    cell: ((i32, i32), (u32, u32)),
+    scales: (Scale, Scale),
+    (x, y): ((f64, f64), (f64, f64)),
+) -> Result<PanelPlan<'_>, PlotError> {
+    let plot = layout::plot_box(cell, 0);
+    let widest = panel
+        .series
+        .iter()
+        .filter_map(|s| s.label.as_deref())
+        .max_by_key(|l| layout::text_width(l, text::LEGEND))
+        .unwrap_or("");
+    // The legend box: 8 px margins, a 30 px glyph area, 5 px from the box's left edge.
+    let needed = layout::text_width(widest, text::LEGEND) + 2 * 8 + 30 + 5;
+    if needed > plot.1 .0 {
+        return Err(PlotError::Layout(format!(
+            "panel {index}: the legend needs {needed} px for its label {widest:?}, its cell \
+             gives {} px (shorten the label or widen the panels)",
+            plot.1 .0
+        )));
+    }
+    let ticks = || scale::category_ticks(&[]);
+    Ok(PanelPlan {
+        panel,
+        cell,
+        y_label_area: 0,
+        plot,
+        scales,
+        x,
+        y,
+        x_ticks: ticks(),
+        y_ticks: ticks(),
+        legend_corner: Corner::UpperLeft,
     })
 }
 

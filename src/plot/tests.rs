@@ -250,6 +250,76 @@ fn a_legend_panel_draws_only_its_legend() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// A legend panel's key sits inside its cell with its glyphs left of its labels, however
+/// long the labels (a trade-off figure's key: a key wider than the plot box of an axes
+/// panel was placed by plotters at a negative offset, clipped at the cell's edge, its
+/// glyphs drawn over its labels); a key wider than its cell is refused by name.
+#[test]
+fn a_legend_panel_keeps_its_glyphs_beside_long_labels() {
+    let dir = scratch("legend-long");
+    let (png, svg) = (dir.join("l.png"), dir.join("l.svg"));
+    let long = "N = 2, quadrature coarse, projected, J every step, tol 1e-2, cfl 0.5";
+    let good = Panel::new(Axis::linear("x"), Axis::linear("y"))
+        .series(Series::line(colors::BLACK, wave(0.0)));
+    let key = |labels: &[&str]| {
+        let mut p = Panel::new(
+            Axis::linear("").range(0.0, 1.0),
+            Axis::linear("").range(0.0, 1.0),
+        )
+        .legend(true);
+        p.axes = false;
+        labels.iter().fold(p, |p, l| {
+            p.series(
+                Series::new(super::Mark::OpenPoints, colors::CAPSULE, std::iter::empty()).label(*l),
+            )
+        })
+    };
+    // The trade-off figures' panels: 520 px wide.
+    let fig = Figure::new(1, 3)
+        .panel_size(520, 400)
+        .panel(good.clone())
+        .panel(key(&[long, "N = 3"]));
+    render(&fig, &png, &svg).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    // The number after `name="` in an SVG element.
+    let attr = |element: &str, name: &str| -> f64 {
+        let at = element.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
+        element[at..].split('"').next().unwrap().parse().unwrap()
+    };
+    let label_at = text.find(long).expect("the long label is drawn");
+    let label = &text[text[..label_at].rfind("<text").unwrap()..label_at];
+    let frame_at = text[..label_at].rfind("<rect").unwrap();
+    let frame = &text[frame_at..frame_at + text[frame_at..].find('>').unwrap()];
+    let cell_width = fig.panel_size.0 as f64;
+    let (left, width) = (attr(frame, "x"), attr(frame, "width"));
+    println!(
+        "key: box x = {left}, width {width}; label x = {}",
+        attr(label, "x")
+    );
+    assert!(
+        left >= cell_width && left + width <= 2.0 * cell_width,
+        "the key's box ({left}, width {width}) leaves its cell [{cell_width}, {}]",
+        2.0 * cell_width
+    );
+    assert!(
+        attr(label, "x") >= left + 30.0,
+        "the label starts at {} but the glyph area runs from {left} to {}",
+        attr(label, "x"),
+        left + 38.0
+    );
+    let wide = long.repeat(3);
+    let fig = Figure::new(1, 3)
+        .panel_size(520, 400)
+        .panel(good)
+        .panel(key(&[&wide]));
+    let err = render(&fig, &png, &svg).unwrap_err();
+    assert!(
+        matches!(err, PlotError::Layout(ref m) if m.contains("legend needs")),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 #[test]
 fn a_non_finite_point_leaves_a_gap_in_the_line() {
     let dir = scratch("gap");
