@@ -469,18 +469,28 @@ pub fn marker_vertices(limit_points: &[Point], centroid: &Point) -> [usize; 3] {
 
 /// Rotation frequency (turns per t*, positive in the sense of the shear vorticity, i.e.
 /// from `+y` towards `+x`) of a point about the centroid in the shear plane, from samples
-/// of its centroid-relative `(x, y)` over the second half of the samples: the unwrapped
-/// angle `atan2(x, y)` advance over `2 pi` per elapsed time. `NaN` with fewer than 4
-/// samples in the window.
+/// of its centroid-relative `(x, y)` over the second half of the samples. With `a(t)` the
+/// unwrapped angle `atan2(x, y)` from the window's start `t_s` and `K >= 1` the whole turns
+/// it makes in the window: `K / (t_K - t_s)`, `t_K` the first time `|a - a(t_s)|` reaches
+/// `2 pi K` (linear between samples). For a periodic motion (a marker of a steadily
+/// tank-treading or swinging membrane, whose angular speed varies along its orbit) that is
+/// the period whatever the phase at `t_s`, where the advance over the whole window,
+/// `(a(t_end) - a(t_s)) / (2 pi (t_end - t_s))`, errs by the part turn's share of the
+/// non-uniformity: the two markers of the level-2 capsule at 55 1/s (1.5 turns in the
+/// window) turn at 0.0438 and 0.0385 per t* by the advance, 0.04043 and 0.04042 by whole
+/// turns (docs/design.md, "Tank-treading frequency by whole turns"). With less than one
+/// whole turn in the window, the advance. `NaN` with fewer than 4 samples in the window.
 pub fn rotation_frequency(t: &[f64], xy: &[(f64, f64)]) -> f64 {
     let n = t.len().min(xy.len());
     let start = n / 2;
     if n - start < 4 {
         return f64::NAN;
     }
-    let mut prev = xy[start].0.atan2(xy[start].1);
-    let first = prev;
-    for &(x, y) in &xy[start + 1..n] {
+    // The unwrapped angle from the window's start.
+    let first = xy[start].0.atan2(xy[start].1);
+    let mut angle = Vec::with_capacity(n - start);
+    let mut prev = first;
+    for &(x, y) in &xy[start..n] {
         let mut a = x.atan2(y);
         while a - prev > PI {
             a -= 2.0 * PI;
@@ -488,7 +498,22 @@ pub fn rotation_frequency(t: &[f64], xy: &[(f64, f64)]) -> f64 {
         while a - prev < -PI {
             a += 2.0 * PI;
         }
+        angle.push(a - first);
         prev = a;
     }
-    (prev - first) / (2.0 * PI) / (t[n - 1] - t[start])
+    let times = &t[start..n];
+    let advance = angle[angle.len() - 1];
+    let turns = (advance.abs() / (2.0 * PI)).floor();
+    if turns < 1.0 {
+        return advance / (2.0 * PI) / (times[times.len() - 1] - times[0]);
+    }
+    let (sign, target) = (advance.signum(), 2.0 * PI * turns);
+    for k in 1..angle.len() {
+        let (a0, a1) = (sign * angle[k - 1], sign * angle[k]);
+        if a1 >= target {
+            let t_k = times[k - 1] + (target - a0) / (a1 - a0) * (times[k] - times[k - 1]);
+            return sign * turns / (t_k - times[0]);
+        }
+    }
+    unreachable!("the last sample's angle reaches the whole turns it counts")
 }

@@ -711,6 +711,10 @@ fn run_from(
         "markers": markers,
         "marker_frequency": marker_frequency,
         "bilayer_marker_frequency": bilayer_marker_frequency,
+        // How the two frequencies above were measured (`observe::rotation_frequency`);
+        // absent in summaries written before 2026-12-24, which measured the advance over
+        // the window.
+        "marker_frequency_method": "whole-turns",
         "bilayer_marker_errors": bilayer_marker_errors,
         "resumed_at": resumed_at,
         "control_points": shape.surface.n_control_points(),

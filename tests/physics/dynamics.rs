@@ -685,6 +685,32 @@ fn rotation_frequency_of_a_uniform_rotation() {
     assert!((rotation_frequency(&t, &back) + 0.05).abs() < 1e-12);
 }
 
+/// `rotation_frequency` of a periodic, non-uniform rotation (`a(t) = w t + 0.4 sin(2 w t +
+/// phi)`, a marker whose angular speed varies along its orbit, at 0.05 turns per t*; 1.4
+/// turns in the window): by whole turns it is the frequency at every phase `phi`, to the
+/// sampling's interpolation error, where the advance over the window errs by percents.
+#[test]
+fn rotation_frequency_of_a_non_uniform_rotation_is_its_period() {
+    let dt = 0.02;
+    let t: Vec<f64> = (0..=2800).map(|k| dt * k as f64).collect();
+    let w = 2.0 * PI * 0.05;
+    let mut worst_advance = 0.0f64;
+    for phi in [0.0, 0.7, 1.9, 3.0, 4.4] {
+        let a = |t: f64| w * t + 0.4 * (2.0 * w * t + phi).sin();
+        let xy: Vec<(f64, f64)> = t.iter().map(|&t| (a(t).sin(), a(t).cos())).collect();
+        let f = rotation_frequency(&t, &xy);
+        let (ts, te) = (t[t.len() / 2], t[t.len() - 1]);
+        let advance = (a(te) - a(ts)) / (2.0 * PI) / (te - ts);
+        println!("phi = {phi}: whole turns {f:.8}, advance {advance:.6} (exact 0.05)");
+        assert!((f - 0.05).abs() < 1e-5, "phi = {phi}: {f}");
+        worst_advance = worst_advance.max((advance / 0.05 - 1.0).abs());
+    }
+    assert!(
+        worst_advance > 0.02,
+        "the advance should err by percents here: {worst_advance:e}"
+    );
+}
+
 /// `rbcflow scene` end to end at level 1: files written, JSON on stdout, one log line per
 /// sample on stderr; a bad scene exits with status 2 and a message naming the key.
 #[test]
