@@ -182,11 +182,16 @@ fn status_word(s: &Status) -> String {
 }
 
 /// `rbcflow list`: the studies, their cases with the resolved parameters, cached or
-/// missing, and the estimated cost of the missing ones.
+/// missing, the measured cost of the cached ones (the wall time their runs recorded) and
+/// the estimated cost of the missing ones (`estimate_seconds`), per study and in all.
 pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
     let mut s = String::new();
     let mut total = 0.0;
     let mut unknown = 0;
+    // In all, an entry shared by studies (reference-shapes reuses the tank-treading runs,
+    // the trade-off its reference settings) counts once.
+    let mut measured = Measured::default();
+    let mut counted = std::collections::BTreeSet::new();
     s += &format!(
         "profile {}: {}\n",
         o.profile,
@@ -205,18 +210,32 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
             .fold(28, usize::max);
         s += &format!(
             "  {:<w$} {:<16} {:>2} {:>7} {:>8} {:>9} {:>7}  {:<10} {}\n",
-            "case", "model", "N", "lambda", "Ca/rate", "C_f*", "span", "estimate", "status"
+            "case", "model", "N", "lambda", "Ca/rate", "C_f*", "span", "cost", "status"
         );
+        let mut study_measured = Measured::default();
+        let mut study_estimate = 0.0;
         for c in &cases {
             let st = o.cache.status(c);
             let est = estimate_seconds(p, c);
             let missing = !matches!(st, Status::Complete(_));
             if missing {
                 match est {
-                    Some(e) => total += e,
+                    Some(e) => study_estimate += e,
                     None => unknown += 1,
                 }
             }
+            let cost = match &st {
+                Status::Complete(man) => {
+                    study_measured.add(man);
+                    if counted.insert(man.key.clone()) {
+                        measured.add(man);
+                    }
+                    fmt_duration(man.wall_s)
+                }
+                _ => est
+                    .map(|e| format!("est {}", fmt_duration(e)))
+                    .unwrap_or("unknown".into()),
+            };
             let m = &c.resolved.model;
             s += &format!(
                 "  {:<w$} {:<16} {:>2} {:>7.4} {:>8.4} {:>9} {:>7}  {:<10} {}\n",
@@ -231,17 +250,24 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
                     "-".into()
                 },
                 expr::format_number(c.resolved.end),
-                if missing {
-                    est.map(fmt_duration).unwrap_or("unknown".into())
-                } else {
-                    "-".into()
-                },
+                cost,
                 status_word(&st)
             );
         }
+        s += &format!(
+            "  cost: {}; estimated for the {} not computed: {}\n",
+            study_measured.describe(),
+            cases.len() - study_measured.cases,
+            fmt_duration(study_estimate)
+        );
+        total += study_estimate;
     }
     s += &format!(
-        "\nestimated cost of the missing cases: {} on one job{} (from [cost] in {}: {})\n",
+        "\nmeasured cost: {} (an entry shared by studies once)\n",
+        measured.describe()
+    );
+    s += &format!(
+        "estimated cost of the missing cases: {} on one job{} (from [cost] in {}: {})\n",
         fmt_duration(total),
         if unknown > 0 {
             format!(", plus {unknown} without a cost figure")
@@ -252,6 +278,33 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
         p.file.cost.source
     );
     Ok(s)
+}
+
+/// What the computed cases of a study cost: the wall time and the accepted steps their
+/// runs recorded in the cache (a failed run counts too: it was paid for). The wall time is
+/// as measured, on whatever the machine shared with the run then.
+#[derive(Default)]
+struct Measured {
+    cases: usize,
+    wall_s: f64,
+    steps: usize,
+}
+
+impl Measured {
+    fn add(&mut self, m: &cache::Manifest) {
+        self.cases += 1;
+        self.wall_s += m.wall_s;
+        self.steps += m.steps;
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{} summed wall time, {} accepted steps over {} computed case(s)",
+            fmt_duration(self.wall_s),
+            self.steps,
+            self.cases
+        )
+    }
 }
 
 /// `1 h 05 min`, `12 min`, `40 s`.

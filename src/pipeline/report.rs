@@ -200,8 +200,12 @@ pub fn write(
         let _ = writeln!(s, "\n### Cases\n");
         let _ = writeln!(s, "Status: `finished`, or `stopped` with the time and the reason (the full message is in the entry's `complete.json`); drifts: the largest `|V/V0 - 1|` and `|A/A0 - 1|` over the run; mesh: the smallest triangle quality `4 sqrt(3) A / sum l^2` of the control mesh over the snapshots (1 equilateral; `-` without snapshots).\n");
         let _ = writeln!(s, "| case | model | N | lambda | rate* | C_f* | span (t*) | status | steps | wall | regime | volume drift | area drift | mesh |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let mut cost = super::Measured::default();
         for c in &st.cases {
             let m = &c.resolved.model;
+            if let Some(man) = st.manifests.get(&c.name) {
+                cost.add(man);
+            }
             let (status, steps, wall) = match st.manifests.get(&c.name) {
                 Some(man) if man.status == "failed" => (
                     format!(
@@ -266,7 +270,12 @@ pub fn write(
                 }
             );
         }
-        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "\nCost: {} of {} (the wall time as the runs recorded it, on whatever the machine shared with them).\n",
+            cost.describe(),
+            st.cases.len()
+        );
         sections.push((st.name.clone(), s[start..].to_string()));
         s.truncate(start);
     }

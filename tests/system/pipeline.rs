@@ -168,6 +168,32 @@ fn run_then_cached_rerun_figures_and_checks() {
         "{}",
         text(&l)
     );
+    // Their measured cost, summed from the manifests, beside the estimate of none missing.
+    let steps: usize = env
+        .entries()
+        .iter()
+        .filter_map(|e| {
+            let m: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(e.join("complete.json")).ok()?)
+                    .ok()?;
+            let c: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(e.join("case.json")).ok()?).ok()?;
+            (c["profile"] != "other").then(|| m["steps"].as_u64().unwrap() as usize)
+        })
+        .sum();
+    let listed = String::from_utf8_lossy(&l.stdout);
+    assert!(
+        listed.contains(&format!(
+            "accepted steps over 2 computed case(s); estimated for the 0 not computed: 0 s"
+        )) && listed.contains(&format!("{steps} accepted steps over 2 computed case(s)")),
+        "{steps} steps: {listed}"
+    );
+    assert!(
+        report.contains(&format!(
+            "{steps} accepted steps over 2 computed case(s) of 2"
+        )),
+        "{report}"
+    );
 
     // A figure that can no longer be drawn (its cases gone) does not stay behind from the
     // earlier render: its files are removed, and the command says so.
