@@ -215,6 +215,9 @@ fn plan_panel(
         y_label_area = needed;
     }
     let (plot, x, y, x_ticks, y_ticks) = plan.expect("planned at least once");
+    if panel.legend {
+        legend_fits(panel, index, plot.1)?;
+    }
     let legend_corner = legend_corner(panel, scales, x, y, plot.1);
     Ok(PanelPlan {
         panel,
@@ -242,21 +245,7 @@ fn plan_legend_only(
     (x, y): ((f64, f64), (f64, f64)),
 ) -> Result<PanelPlan<'_>, PlotError> {
     let plot = layout::plot_box(cell, 0);
-    let widest = panel
-        .series
-        .iter()
-        .filter_map(|s| s.label.as_deref())
-        .max_by_key(|l| layout::text_width(l, text::LEGEND))
-        .unwrap_or("");
-    // The legend box: 8 px margins, a 30 px glyph area, 5 px from the box's left edge.
-    let needed = layout::text_width(widest, text::LEGEND) + 2 * 8 + 30 + 5;
-    if needed > plot.1 .0 {
-        return Err(PlotError::Layout(format!(
-            "panel {index}: the legend needs {needed} px for its label {widest:?}, its cell \
-             gives {} px (shorten the label or widen the panels)",
-            plot.1 .0
-        )));
-    }
+    legend_fits(panel, index, plot.1)?;
     let ticks = || scale::category_ticks(&[]);
     Ok(PanelPlan {
         panel,
@@ -270,6 +259,47 @@ fn plan_legend_only(
         y_ticks: ticks(),
         legend_corner: Corner::UpperLeft,
     })
+}
+
+/// The pixel size of a panel's legend box and its widest label: 8 px margins, a 30 px glyph
+/// area 5 px from the box's edge, 22 px a row.
+fn legend_size(panel: &Panel) -> ((u32, u32), &str) {
+    let labels: Vec<&str> = panel
+        .series
+        .iter()
+        .filter_map(|s| s.label.as_deref())
+        .collect();
+    let widest = labels
+        .iter()
+        .copied()
+        .max_by_key(|l| layout::text_width(l, text::LEGEND))
+        .unwrap_or("");
+    let width = layout::text_width(widest, text::LEGEND) + 2 * 8 + 30 + 5;
+    (((width, labels.len() as u32 * 22 + 16)), widest)
+}
+
+/// A legend larger than its plot box is refused by name: plotters would place it at a
+/// negative offset, clipped, its glyphs over its labels.
+fn legend_fits(panel: &Panel, index: usize, plot: (u32, u32)) -> Result<(), PlotError> {
+    if !panel.series.iter().any(|s| s.label.is_some()) {
+        return Ok(());
+    }
+    let ((w, h), widest) = legend_size(panel);
+    if w > plot.0 {
+        return Err(PlotError::Layout(format!(
+            "panel {index}: the legend needs {w} px for its label {widest:?}, its plot box \
+             gives {} px (shorten the label or widen the panels)",
+            plot.0
+        )));
+    }
+    if h > plot.1 {
+        return Err(PlotError::Layout(format!(
+            "panel {index}: the legend needs {h} px for its rows, its plot box gives {} px \
+             (fewer labelled series or taller panels)",
+            plot.1
+        )));
+    }
+    Ok(())
 }
 
 /// A given range, checked: finite, increasing, positive on a log axis.
@@ -296,18 +326,9 @@ fn legend_corner(
     y: (f64, f64),
     plot: (u32, u32),
 ) -> Corner {
-    let labels: Vec<&str> = panel
-        .series
-        .iter()
-        .filter_map(|s| s.label.as_deref())
-        .collect();
-    let widest = labels
-        .iter()
-        .map(|l| layout::text_width(l, text::LEGEND))
-        .max()
-        .unwrap_or(0);
-    let fw = ((widest + 50) as f64 / plot.0.max(1) as f64).min(1.0);
-    let fh = ((labels.len() as u32 * 22 + 16) as f64 / plot.1.max(1) as f64).min(1.0);
+    let ((w, h), _) = legend_size(panel);
+    let fw = (w as f64 / plot.0.max(1) as f64).min(1.0);
+    let fh = (h as f64 / plot.1.max(1) as f64).min(1.0);
     let unit =
         |v: f64, r: (f64, f64), s: Scale| (s.fwd(v) - s.fwd(r.0)) / (s.fwd(r.1) - s.fwd(r.0));
     let mut samples: Vec<(f64, f64)> = Vec::new();

@@ -320,6 +320,45 @@ fn a_legend_panel_keeps_its_glyphs_beside_long_labels() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// An axes panel's legend larger than its plot box is refused by name (plotters would put
+/// it at a negative offset, its glyphs over its labels), in width and in height; one that
+/// fits is drawn.
+#[test]
+fn an_axes_panel_refuses_a_legend_larger_than_its_box() {
+    let dir = scratch("legend-axes");
+    let (png, svg) = (dir.join("a.png"), dir.join("a.svg"));
+    let labelled = |labels: &[&str]| {
+        labels.iter().enumerate().fold(
+            Panel::new(Axis::linear("x"), Axis::linear("y")).legend(true),
+            |p, (k, l)| p.series(Series::line(colors::CAPSULE, wave(k as f64)).label(*l)),
+        )
+    };
+    let fits = Figure::new(1, 1)
+        .panel_size(520, 400)
+        .panel(labelled(&["capsule", "capsule-capsule"]));
+    render(&fits, &png, &svg).unwrap();
+    let long = "N = 2, quadrature coarse, projected, J every step, tol 1e-2, cfl 0.5";
+    let wide = Figure::new(1, 1)
+        .panel_size(520, 400)
+        .panel(labelled(&[long, "N = 3"]));
+    let err = render(&wide, &png, &svg).unwrap_err();
+    assert!(
+        matches!(err, PlotError::Layout(ref m) if m.contains("legend needs") && m.contains(long)),
+        "{err}"
+    );
+    let rows: Vec<String> = (0..20).map(|k| format!("run {k}")).collect();
+    let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
+    let tall = Figure::new(1, 1)
+        .panel_size(520, 300)
+        .panel(labelled(&rows));
+    let err = render(&tall, &png, &svg).unwrap_err();
+    assert!(
+        matches!(err, PlotError::Layout(ref m) if m.contains("for its rows")),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 #[test]
 fn a_non_finite_point_leaves_a_gap_in_the_line() {
     let dir = scratch("gap");
