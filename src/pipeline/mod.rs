@@ -192,6 +192,9 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
     // the trade-off its reference settings) counts once.
     let mut measured = Measured::default();
     let mut counted = std::collections::BTreeSet::new();
+    // The cost model against the runs, by level: the finished runs' wall time beside their
+    // estimates, and the estimates of the missing cases.
+    let mut calibration: BTreeMap<usize, Calibration> = BTreeMap::new();
     s += &format!(
         "profile {}: {}\n",
         o.profile,
@@ -218,17 +221,32 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
             let st = o.cache.status(c);
             let est = estimate_seconds(p, c);
             let missing = !matches!(st, Status::Complete(_));
+            let first = counted.insert(c.key.clone());
+            let level = c.resolved.shape.level;
             if missing {
                 match est {
-                    Some(e) => study_estimate += e,
-                    None => unknown += 1,
+                    Some(e) => {
+                        study_estimate += e;
+                        if first {
+                            total += e;
+                            calibration.entry(level).or_default().missing_s += e;
+                        }
+                    }
+                    None => unknown += usize::from(first),
                 }
             }
             let cost = match &st {
                 Status::Complete(man) => {
                     study_measured.add(man);
-                    if counted.insert(man.key.clone()) {
+                    if first {
                         measured.add(man);
+                        // A stopped run did not pay for its span.
+                        if let (Some(e), true) = (est, man.status != "failed") {
+                            let cal = calibration.entry(level).or_default();
+                            cal.runs += 1;
+                            cal.wall_s += man.wall_s;
+                            cal.estimated_s += e;
+                        }
                     }
                     fmt_duration(man.wall_s)
                 }
@@ -260,10 +278,9 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
             cases.len() - study_measured.cases,
             fmt_duration(study_estimate)
         );
-        total += study_estimate;
     }
     s += &format!(
-        "\nmeasured cost: {} (an entry shared by studies once)\n",
+        "\nmeasured cost: {} (an entry shared by studies once, here and below)\n",
         measured.describe()
     );
     s += &format!(
@@ -277,7 +294,28 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
         p.path.display(),
         p.file.cost.source
     );
+    for (level, cal) in &calibration {
+        if cal.runs > 0 && cal.estimated_s > 0.0 {
+            let ratio = cal.wall_s / cal.estimated_s;
+            s += &format!(
+                "  level {level}: the {} finished run(s) took {ratio:.2}x their estimates; the \
+                 missing ones at that ratio: {} (estimated {})\n",
+                cal.runs,
+                fmt_duration(ratio * cal.missing_s),
+                fmt_duration(cal.missing_s)
+            );
+        }
+    }
     Ok(s)
+}
+
+/// The cost model of one level against the runs `rbcflow list` sees.
+#[derive(Default)]
+struct Calibration {
+    runs: usize,
+    wall_s: f64,
+    estimated_s: f64,
+    missing_s: f64,
 }
 
 /// What the computed cases of a study cost: the wall time and the accepted steps their

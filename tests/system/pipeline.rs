@@ -169,7 +169,7 @@ fn run_then_cached_rerun_figures_and_checks() {
         text(&l)
     );
     // Their measured cost, summed from the manifests, beside the estimate of none missing.
-    let steps: usize = env
+    let manifests: Vec<serde_json::Value> = env
         .entries()
         .iter()
         .filter_map(|e| {
@@ -178,8 +178,12 @@ fn run_then_cached_rerun_figures_and_checks() {
                     .ok()?;
             let c: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(e.join("case.json")).ok()?).ok()?;
-            (c["profile"] != "other").then(|| m["steps"].as_u64().unwrap() as usize)
+            (c["profile"] != "other").then_some(m)
         })
+        .collect();
+    let steps: usize = manifests
+        .iter()
+        .map(|m| m["steps"].as_u64().unwrap() as usize)
         .sum();
     let listed = String::from_utf8_lossy(&l.stdout);
     assert!(
@@ -193,6 +197,31 @@ fn run_then_cached_rerun_figures_and_checks() {
             "{steps} accepted steps over 2 computed case(s) of 2"
         )),
         "{report}"
+    );
+    // The cost model against the runs: the summed wall time of the runs with a cost
+    // figure (the tiny pipeline has one for the capsule only) over their estimates.
+    let p = rbcflow::pipeline::config::Pipeline::parse(Path::new("pipeline.toml"), &tiny(false))
+        .unwrap();
+    let (mut wall, mut estimated, mut runs) = (0.0, 0.0, 0);
+    for c in rbcflow::pipeline::case::resolve_study(&p, "ci", "tiny").unwrap() {
+        let Some(e) = rbcflow::pipeline::estimate_seconds(&p, &c) else {
+            continue;
+        };
+        let m = manifests
+            .iter()
+            .find(|m| m["case"] == c.id().as_str())
+            .unwrap();
+        wall += m["wall_s"].as_f64().unwrap();
+        estimated += e;
+        runs += 1;
+    }
+    assert!(runs > 0);
+    assert!(
+        listed.contains(&format!(
+            "level 1: the {runs} finished run(s) took {:.2}x their estimates",
+            wall / estimated
+        )),
+        "{wall} s against {estimated} s: {listed}"
     );
 
     // A figure that can no longer be drawn (its cases gone) does not stay behind from the
