@@ -29,7 +29,7 @@ use crate::file_lock::{FileLock, LockError};
 use crate::scene::{Progress, SceneError};
 
 /// The manifest of a complete entry.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
     pub key: String,
     pub case: String,

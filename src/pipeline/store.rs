@@ -59,6 +59,17 @@ fn kept(name: &str, complete: bool) -> bool {
     !(display_copy || temporary || resume_only)
 }
 
+/// A complete entry's manifest as the store keeps it: cut to the kept files.
+fn kept_manifest(m: &Manifest) -> Manifest {
+    let files: Vec<FileEntry> = m
+        .files
+        .iter()
+        .filter(|f| kept(&f.name, true))
+        .cloned()
+        .collect();
+    Manifest { files, ..m.clone() }
+}
+
 /// Copies `from/name` to `to/name` atomically; returns the bytes.
 fn copy(from: &Path, to: &Path, name: &str) -> Result<u64, CacheError> {
     let src = from.join(name);
@@ -124,25 +135,26 @@ impl Store {
 
     /// Copies the cache's entry of `case` into the store: a complete entry without its
     /// checkpoint and display copies (its manifest cut to the kept files), a partial one
-    /// with its checkpoint. A store entry that is already complete is left as it is.
+    /// with its checkpoint. A complete store entry is replaced only by a complete cache
+    /// entry with another manifest: the case recomputed (`rbcflow case --force`, or
+    /// `run --force`), whose results are the ones to keep; an entry imported from the
+    /// store has the store's manifest and is left as it is.
     pub fn export(&self, cache: &Cache, case: &CaseDef) -> Result<Transfer, CacheError> {
         let to = self.as_cache().entry(case);
-        if matches!(self.as_cache().status(case), Status::Complete(_)) {
-            return Ok(Transfer::Unchanged);
-        }
         let from = cache.entry(case);
+        let current = cache.status(case);
+        if let Status::Complete(stored) = self.as_cache().status(case) {
+            match &current {
+                Status::Complete(m) if kept_manifest(m) != stored => {}
+                _ => return Ok(Transfer::Unchanged),
+            }
+        }
         // A running case holds its lock for hours: a partial entry is copied without it
         // (the runner renames each checkpoint into place, and the copy takes the
         // checkpoint first); a complete one no longer changes.
-        match cache.status(case) {
+        match current {
             Status::Complete(m) => {
-                let files: Vec<FileEntry> = m
-                    .files
-                    .iter()
-                    .filter(|f| kept(&f.name, true))
-                    .cloned()
-                    .collect();
-                let m = Manifest { files, ..m };
+                let m = kept_manifest(&m);
                 let bytes = copy_entry(&from, &to, &|n| kept(n, true), Some(&m))?;
                 Ok(Transfer::Complete(bytes))
             }

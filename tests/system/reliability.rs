@@ -477,6 +477,35 @@ fn an_archived_store_brings_the_results_to_a_new_cache() {
         "{}",
         text(&again)
     );
+    // A case recomputed (`case --force`) replaces its stored entry: the store then holds
+    // the new run's manifest (its wall time differs), the other entry is left.
+    let manifest = |root: &str| {
+        let dir = env.dir.join(root).join("cases");
+        let entry = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .find(|p| {
+                std::fs::read_to_string(p.join("case.json"))
+                    .is_ok_and(|t| t.contains("\"name\": \"a\""))
+            })
+            .unwrap();
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(entry.join("complete.json")).unwrap())
+                .unwrap();
+        m
+    };
+    let before = manifest("store");
+    succeeded(&env.dir, &["case", "tiny/a", "--force"], "old");
+    let recomputed = succeeded(&env.dir, &["archive", "--to", "store"], "old");
+    assert!(
+        String::from_utf8_lossy(&recomputed.stdout).contains("1 complete and 0 partial")
+            && String::from_utf8_lossy(&recomputed.stdout).contains("1 already there"),
+        "{}",
+        text(&recomputed)
+    );
+    let after = manifest("store");
+    assert_ne!(before["wall_s"], after["wall_s"]);
+    assert_eq!(after["wall_s"], manifest("old")["wall_s"]);
     let check = succeeded(
         &env.dir,
         &["run", "--store", "store", "--figures", "fig-b"],
