@@ -23,6 +23,7 @@
 //! control-point velocities `U` (`u = sum N_i U_i`, so `u(x0_k) = (L U)_k` with the
 //! limit-mask matrix `L`); `f = sum N_i q_i` is given by its control coefficients `q`.
 
+mod adaptive;
 mod assembly;
 pub mod flow;
 pub mod kernels;

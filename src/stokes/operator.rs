@@ -8,6 +8,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use super::adaptive::{self, PartBasis};
 use super::assembly::{
     add_element, cloud_kernels, contract_element, transpose, Cloud, RowMajor, Tables,
 };
@@ -79,6 +80,9 @@ pub struct StokesSolver {
     rules: StokesRules,
     tables: Tables,
     params: StokesParams,
+    /// The basis of the adaptive split's parts, remembered (`adaptive`; shared by clones:
+    /// it depends on the surface and the near rule only).
+    part_basis: Arc<PartBasis>,
 }
 
 /// Velocity of the membrane.
@@ -211,6 +215,7 @@ impl StokesSolver {
         Ok(Self {
             surface: surface.clone(),
             limit: Arc::new(surface.limit().position.clone()),
+            part_basis: Arc::new(PartBasis::new(surface.n_elements())),
             rules,
             tables,
             params,
@@ -225,6 +230,13 @@ impl StokesSolver {
     /// The parameters.
     pub fn params(&self) -> &StokesParams {
         &self.params
+    }
+
+    /// Parts of the adaptive split whose basis this solver (and its clones) remember, and
+    /// how many of them hold the near rule's points (module `adaptive`): a diagnostic of
+    /// what the memo holds (about 0.6 kB a part, 4 kB more for a final part at the default rule).
+    pub fn adaptive_parts(&self) -> (usize, usize) {
+        self.part_basis.counts()
     }
 
     fn limit(&self) -> &CsrMatrix {
@@ -529,35 +541,47 @@ impl StokesSolver {
         let m = indices.len();
         let mut g = PlanGeometry::default();
         let mut values = Vec::new();
-        let mut stack = vec![([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], 0usize)];
-        while let Some((t, depth)) = stack.pop() {
-            let c = [
-                (t[0][0] + t[1][0] + t[2][0]) / 3.0,
-                (t[0][1] + t[1][1] + t[2][1]) / 3.0,
-            ];
-            let centre = self
-                .surface
-                .evaluate(ctrl, e, c[0], c[1])
-                .expect("part centres lie inside the element")
-                .x;
+        let mut stack = vec![([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], 0usize, adaptive::ROOT)];
+        while let Some((t, depth, key)) = stack.pop() {
+            let part = self.part_basis.part(e, key, || {
+                let c = [
+                    (t[0][0] + t[1][0] + t[2][0]) / 3.0,
+                    (t[0][1] + t[1][1] + t[2][1]) / 3.0,
+                ];
+                self.surface
+                    .basis(e, c[0], c[1])
+                    .expect("part centres lie inside the element")
+                    .without_second_derivatives()
+            });
+            let centre = part.centre.point_first_order(ctrl).x;
             let size = diam * 0.5f64.powi(depth as i32);
             if depth < quad.adaptive_depth && (centre - y).norm() < quad.near_factor * size {
                 let mid = |a: [f64; 2], b: [f64; 2]| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
                 let (ab, bc, ca) = (mid(t[0], t[1]), mid(t[1], t[2]), mid(t[2], t[0]));
-                for child in [[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]] {
-                    stack.push((child, depth + 1));
+                let children = [[t[0], ab, ca], [ab, t[1], bc], [ca, bc, t[2]], [ab, bc, ca]];
+                for (c, child) in children.into_iter().enumerate() {
+                    stack.push((child, depth + 1, adaptive::child_key(key, c)));
                 }
                 continue;
             }
-            let sub = rule.mapped(t);
-            for (&[xi, eta], &w) in sub.points.iter().zip(&sub.weights) {
-                let b = self
-                    .surface
-                    .basis(e, xi, eta)
-                    .expect("adaptive points lie inside the element");
-                let p = b.point(ctrl);
+            let leaf = part.leaf(|| {
+                let sub = rule.mapped(t);
+                sub.points
+                    .iter()
+                    .zip(&sub.weights)
+                    .map(|(&[xi, eta], &w)| {
+                        let b = self
+                            .surface
+                            .basis(e, xi, eta)
+                            .expect("adaptive points lie inside the element");
+                        (w, b.without_second_derivatives())
+                    })
+                    .collect()
+            });
+            for (w, b) in leaf {
+                let p = b.point_first_order(ctrl);
                 g.x.push(p.x);
-                g.ds.push(p.area_vector() * w);
+                g.ds.push(p.area_vector() * *w);
                 let start = values.len();
                 values.resize(start + m, 0.0);
                 for (k, &gi) in b.indices.iter().enumerate() {
@@ -721,3 +745,7 @@ impl StokesOperator {
         })
     }
 }
+
+#[cfg(test)]
+#[path = "operator_tests.rs"]
+mod tests;

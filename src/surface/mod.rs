@@ -55,6 +55,26 @@ impl BasisAt {
         p
     }
 
+    /// Surface point and its first parametric derivatives (the second ones left zero),
+    /// each summed in the order of [`Self::point`], so bit for bit its values.
+    pub fn point_first_order(&self, ctrl: &[Point]) -> SurfacePoint {
+        let mut p = SurfacePoint::default();
+        for (k, &i) in self.indices.iter().enumerate() {
+            let x = ctrl[i];
+            p.x += self.value[k] * x;
+            p.a1 += self.d1[0][k] * x;
+            p.a2 += self.d1[1][k] * x;
+        }
+        p
+    }
+
+    /// This basis without its second derivatives, for tables that only need
+    /// [`Self::point_first_order`] (two fifths of the memory).
+    pub fn without_second_derivatives(mut self) -> Self {
+        self.d2 = Default::default();
+        self
+    }
+
     /// Value of a scalar field given by its control values at this point.
     pub fn interpolate(&self, values: &[f64]) -> f64 {
         self.indices
