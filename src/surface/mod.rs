@@ -42,12 +42,9 @@ pub struct BasisAt {
 impl BasisAt {
     /// Surface point and its first and second parametric derivatives.
     pub fn point(&self, ctrl: &[Point]) -> SurfacePoint {
-        let mut p = SurfacePoint::default();
+        let mut p = self.point_first_order(ctrl);
         for (k, &i) in self.indices.iter().enumerate() {
             let x = ctrl[i];
-            p.x += self.value[k] * x;
-            p.a1 += self.d1[0][k] * x;
-            p.a2 += self.d1[1][k] * x;
             p.a11 += self.d2[0][k] * x;
             p.a12 += self.d2[1][k] * x;
             p.a22 += self.d2[2][k] * x;
@@ -55,8 +52,8 @@ impl BasisAt {
         p
     }
 
-    /// Surface point and its first parametric derivatives (the second ones left zero),
-    /// each summed in the order of [`Self::point`], so bit for bit its values.
+    /// Surface point and its first parametric derivatives (the second ones left zero):
+    /// [`Self::point`]'s first pass, so bit for bit its values.
     pub fn point_first_order(&self, ctrl: &[Point]) -> SurfacePoint {
         let mut p = SurfacePoint::default();
         for (k, &i) in self.indices.iter().enumerate() {
