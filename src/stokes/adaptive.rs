@@ -25,7 +25,8 @@
 //! 1890 parts, 1440 of them final (~7 MB).
 //!
 //! A part is keyed by its path: `1` for the whole element, `4 k + c` for child `c` of the
-//! part `k` (so depth `d` uses `2 d + 1` bits; `adaptive_depth` is at most 31).
+//! part `k` (so depth `d` uses `2 d + 1` bits: a split deeper than 31 would overflow the
+//! key; the default `adaptive_depth` is 6, and neither a scene nor a profile can set it).
 
 use std::collections::HashMap;
 use std::sync::{Arc, OnceLock, RwLock};
