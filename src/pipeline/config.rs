@@ -213,6 +213,11 @@ pub struct FigureSpec {
     /// Pixels of one panel cell, `[width, height]` (default 480 x 360).
     pub panel_size: Option<[u32; 2]>,
     pub panels: Vec<PanelSpec>,
+    /// Draw the legend of the panels in a cell of its own after the last panel (each label
+    /// once), instead of inside the panels, where every corner may hold data. The panels'
+    /// own legends are then off: a panel of such a figure may not set `legend = true`.
+    #[serde(default)]
+    pub key: bool,
 }
 
 /// What a panel plots.
@@ -854,6 +859,13 @@ impl Pipeline {
             }
             for (i, p) in fig.panels.iter().enumerate() {
                 let pk = format!("{k}.panels[{i}]");
+                if fig.key && p.legend == Some(true) {
+                    return Err(self.err(
+                        format!("{pk}.legend"),
+                        "true in a figure with key = true (its legend is drawn in the key's \
+                         cell; remove legend or set key = false)",
+                    ));
+                }
                 if p.series.is_empty() {
                     return Err(self.err(pk, "a panel needs at least one series"));
                 }

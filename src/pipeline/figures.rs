@@ -149,8 +149,9 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
             stopped.join(", ")
         )
     };
-    let cols = spec.cols.unwrap_or(spec.panels.len()).max(1);
-    let rows = spec.panels.len().div_ceil(cols);
+    let cells = spec.panels.len() + usize::from(spec.key);
+    let cols = spec.cols.unwrap_or(cells).max(1);
+    let rows = cells.div_ceil(cols);
     let mut fig = Figure::new(rows, cols)
         .panel_size(
             spec.panel_size
@@ -162,12 +163,18 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
         .caption_note(format!("{}{} {}", spec.caption, stopped_note, d.note));
     for p in &spec.panels {
         match build_panel(p, all_names, d) {
+            // With a key, the legend is the key's alone.
+            Ok(panel) if spec.key => fig = fig.panel(panel.legend(false)),
             Ok(panel) => fig = fig.panel(panel),
             Err(e) => {
                 out.error = Some(e);
                 return out;
             }
         }
+    }
+    if spec.key {
+        let key = Panel::key(fig.panels.iter().flat_map(|p| p.series.iter().cloned()));
+        fig = fig.panel(key);
     }
     let png = dir.join(format!("{}.png", spec.id));
     let svg = dir.join(format!("{}.svg", spec.id));

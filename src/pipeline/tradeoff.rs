@@ -690,25 +690,16 @@ fn legend_panel(
     st: &StudyTradeoff,
     panels: &[crate::plot::Panel],
 ) -> crate::plot::Panel {
-    use crate::plot::{Axis, Panel};
     let drawn: std::collections::BTreeSet<&str> = panels
         .iter()
         .flat_map(|p| p.series.iter().filter_map(|s| s.label.as_deref()))
         .collect();
-    let mut panel = Panel::new(
-        Axis::linear("").range(0.0, 1.0),
-        Axis::linear("").range(0.0, 1.0),
+    crate::plot::Panel::key(
+        st.settings
+            .iter()
+            .filter(|r| drawn.contains(r.label.as_str()))
+            .map(|r| setting_series(spec, &r.setting, std::iter::empty()).label(r.label.clone())),
     )
-    .legend(true);
-    panel.axes = false;
-    for r in &st.settings {
-        if !drawn.contains(r.label.as_str()) {
-            continue;
-        }
-        panel = panel
-            .series(setting_series(spec, &r.setting, std::iter::empty()).label(r.label.clone()));
-    }
-    panel
 }
 
 /// `tradeoff-STUDY.png` and `.svg` in `dir`: one panel per observable, its error against

@@ -332,6 +332,29 @@ impl Panel {
             texts: Vec::new(),
         }
     }
+    /// A legend panel: the key of `series` in a grid cell of its own, no axes. Each label
+    /// is drawn once, in the style of its first series; unlabelled series are dropped and
+    /// the points of the others are not drawn (the plan draws a panel without axes, with
+    /// both ranges given and only labelled series without points, as its legend alone).
+    pub fn key(series: impl IntoIterator<Item = Series>) -> Self {
+        let mut panel = Panel::new(
+            Axis::linear("").range(0.0, 1.0),
+            Axis::linear("").range(0.0, 1.0),
+        )
+        .legend(true)
+        .axes(false);
+        for s in series {
+            let Some(label) = &s.label else { continue };
+            if panel.series.iter().any(|k| k.label.as_ref() == Some(label)) {
+                continue;
+            }
+            panel.series.push(Series {
+                points: Vec::new(),
+                ..s
+            });
+        }
+        panel
+    }
     /// Sets the panel letter, e.g. "(a)".
     pub fn letter(mut self, letter: impl Into<String>) -> Self {
         self.letter = Some(letter.into());

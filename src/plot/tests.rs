@@ -250,6 +250,33 @@ fn a_legend_panel_draws_only_its_legend() {
     std::fs::remove_dir_all(dir).unwrap();
 }
 
+/// `Panel::key` keeps each label once, in the style of its first series, drops unlabelled
+/// series and every point, and draws as a legend panel: each label once in the SVG.
+#[test]
+fn a_key_draws_each_label_once_in_its_first_style() {
+    let a = Series::line(colors::CAPSULE, wave(0.0)).label("capsule");
+    let b = Series::dashed(colors::VESICLE, wave(1.0)).label("vesicle");
+    let again = Series::points(colors::BLACK, wave(2.0)).label("capsule");
+    let bare = Series::line(colors::BLACK, wave(3.0));
+    let key = Panel::key([a.clone(), bare, b.clone(), again]);
+    assert!(!key.axes && key.legend);
+    let labels: Vec<_> = key.series.iter().map(|s| s.label.as_deref()).collect();
+    assert_eq!(labels, [Some("capsule"), Some("vesicle")]);
+    assert_eq!((key.series[0].mark, key.series[0].color), (a.mark, a.color));
+    assert_eq!((key.series[1].mark, key.series[1].color), (b.mark, b.color));
+    assert!(key.series.iter().all(|s| s.points.is_empty()));
+    let dir = scratch("key");
+    let (png, svg) = (dir.join("k.png"), dir.join("k.svg"));
+    let data = Panel::new(Axis::linear("x"), Axis::linear("y"))
+        .series(a)
+        .series(b);
+    render(&Figure::new(1, 2).panel(data).panel(key), &png, &svg).unwrap();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(text.matches(">\ncapsule\n</text>").count(), 1, "{text}");
+    assert_eq!(text.matches(">\nvesicle\n</text>").count(), 1);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
 /// A legend panel's key sits inside its cell with its glyphs left of its labels, however
 /// long the labels (a trade-off figure's key: a key wider than the plot box of an axes
 /// panel was placed by plotters at a negative offset, clipped at the cell's edge, its

@@ -327,6 +327,14 @@ fn bad_pipeline_files_exit_two_naming_the_problem() {
         ),
         (good.replace("[pipeline]", "[pipeline"), "syntax"),
         (
+            good.replace(
+                "caption = \"D against t*.\"\n",
+                "caption = \"D against t*.\"\nkey = true\n",
+            )
+            .replace("y = \"D\"\nx_label", "legend = true\ny = \"D\"\nx_label"),
+            "key = true",
+        ),
+        (
             good.replace("name = \"b\"", "name = \"b\"\npartner = \"c\""),
             "partner",
         ),
