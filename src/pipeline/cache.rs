@@ -136,6 +136,12 @@ impl Cache {
         self.entry(case).join("run")
     }
 
+    /// How far a partial run of `case` got: its checkpoint's time (t*) and the wall seconds
+    /// spent up to it ([`crate::scene::checkpoint_progress`]).
+    pub fn checkpoint_progress(&self, case: &CaseDef) -> Option<(f64, f64)> {
+        crate::scene::checkpoint_progress(&self.run_dir(case).join(crate::scene::CHECKPOINT_FILE))
+    }
+
     /// What the cache holds for `case`, verifying a complete entry file by file.
     pub fn status(&self, case: &CaseDef) -> Status {
         let dir = self.entry(case);

@@ -219,7 +219,17 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
         let mut study_estimate = 0.0;
         for c in &cases {
             let st = o.cache.status(c);
-            let est = estimate_seconds(p, c);
+            // A run resuming from its checkpoint at time t has (end - t)/end of its span left.
+            let progress = match st {
+                Status::Partial { checkpoint: true } => o.cache.checkpoint_progress(c),
+                _ => None,
+            };
+            let est = estimate_seconds(p, c).map(|e| match progress {
+                Some((t, _)) if c.resolved.end > 0.0 => {
+                    e * ((c.resolved.end - t) / c.resolved.end).clamp(0.0, 1.0)
+                }
+                _ => e,
+            });
             let missing = !matches!(st, Status::Complete(_));
             let first = counted.insert(c.key.clone());
             let level = c.resolved.shape.level;
@@ -269,7 +279,15 @@ pub fn list(p: &Pipeline, o: &Options) -> Result<String, PipelineError> {
                 },
                 expr::format_number(c.resolved.end),
                 cost,
-                status_word(&st)
+                match progress {
+                    Some((t, wall_s)) => format!(
+                        "partial (resumes from its checkpoint at t* = {} of {}, {} spent)",
+                        expr::format_number(t),
+                        expr::format_number(c.resolved.end),
+                        fmt_duration(wall_s)
+                    ),
+                    None => status_word(&st),
+                }
             );
         }
         s += &format!(

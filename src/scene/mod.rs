@@ -22,8 +22,8 @@ mod run;
 pub(crate) mod tests;
 
 pub use run::{
-    output_times, prepare, resume, run, simulate, Prepared, Progress, RunSummary, Simulated,
-    CHECKPOINT_FILE,
+    checkpoint_progress, output_times, prepare, resume, run, simulate, Prepared, Progress,
+    RunSummary, Simulated, CHECKPOINT_FILE,
 };
 
 use serde::{Deserialize, Serialize};

@@ -325,6 +325,23 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.json";
 /// Version of the checkpoint format (a checkpoint of another version is refused).
 const CHECKPOINT_VERSION: u32 = 1;
 
+/// How far the checkpoint at `path` got: its time (t*) and the wall seconds spent up to it
+/// (over all sessions); `None` without a readable checkpoint of this format version. What
+/// `rbcflow list` shows of a partial case: a checkpoint is checked against its scene only
+/// when the run resumes from it.
+pub fn checkpoint_progress(path: &Path) -> Option<(f64, f64)> {
+    #[derive(serde::Deserialize)]
+    struct Head {
+        version: u32,
+        time: f64,
+        wall_s: f64,
+    }
+    let text = std::fs::read_to_string(path).ok()?;
+    let head: Head = serde_json::from_str(&text).ok()?;
+    (head.version == CHECKPOINT_VERSION && head.time.is_finite())
+        .then_some((head.time, head.wall_s))
+}
+
 /// Everything a run carries from sample to sample.
 #[derive(Clone, Debug, Serialize, serde::Deserialize)]
 struct RunCheckpoint {

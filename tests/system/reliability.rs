@@ -108,6 +108,22 @@ fn killed_and_stopped_cases_resume_to_the_same_result() {
         );
         let at = checkpoint_time(&env.dir, &cache).unwrap();
         assert!(at >= before && at < END, "{sig}: checkpoint at {at}");
+        // `rbcflow list` tells how far the partial case got.
+        let listed = spawn(&env.dir, &["list"], &cache)
+            .wait_with_output()
+            .unwrap();
+        let listing = String::from_utf8_lossy(&listed.stdout);
+        let shown: f64 = listing
+            .split("resumes from its checkpoint at t* = ")
+            .nth(1)
+            .and_then(|rest| rest.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{sig}: no checkpoint time listed:\n{listing}"));
+        assert!(
+            // Four decimals listed; the span END = 1 as "of 1".
+            (shown - at).abs() <= 1e-4 && listing.contains(&format!("of {END}, ")),
+            "{sig}: listed t* = {shown}, checkpoint at {at}:\n{listing}"
+        );
         match code {
             None => assert_eq!(out.status.code(), None, "{sig}: {}", text(&out)),
             Some(c) => {
