@@ -64,7 +64,7 @@ pub struct RunArgs {
     /// Cases computed at once (the cores are shared between them).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
-    /// Recompute the cases even when cached.
+    /// Recompute the cases from t = 0 even when cached or partial (no checkpoint resumed).
     #[arg(long)]
     force: bool,
     /// Figures and report folder (default figures/<profile>).
@@ -79,7 +79,7 @@ pub struct CaseArgs {
     id: String,
     #[command(flatten)]
     common: Common,
-    /// Recompute even when cached.
+    /// Recompute from t = 0 even when cached or partial (no checkpoint resumed).
     #[arg(long)]
     force: bool,
     /// Threads of the case (default $SLURM_CPUS_PER_TASK, else every core).

@@ -236,7 +236,10 @@ impl Cache {
 
     /// Computes `case` into its entry (resuming from a checkpoint if one exists) under the
     /// entry's lock, and writes the manifest. A complete entry is returned as it is unless
-    /// `force`; a corrupt one (or a complete one with `force`) is cleared first. When
+    /// `force`; a corrupt one, and with `force` a complete or a partial one, is cleared
+    /// first, so that a forced case runs from t = 0 and its recorded wall time is of that
+    /// run alone (a partial entry's checkpoint carries the wall time of its earlier
+    /// segments, pauses included). When
     /// another process holds the lock: with `wait`, waits for it (and then uses its result
     /// if complete); without, returns `Ok(None)` at once.
     pub fn compute(
@@ -254,6 +257,7 @@ impl Cache {
         match self.status(case) {
             Status::Complete(m) if !force => return Ok(Some(m)),
             Status::Complete(_) => self.clear(case)?,
+            Status::Partial { .. } if force => self.clear(case)?,
             Status::Corrupt(why) => {
                 eprintln!(
                     "warning: {}: cache entry not used ({why}); recomputing",

@@ -3,7 +3,7 @@
 
 use super::layout::{self, text, FigureLayout};
 use super::scale::{self, Scale, Ticks};
-use super::{Figure, Panel, PlotError};
+use super::{Figure, Mark, Panel, PlotError};
 
 /// Smallest cell accepted, in pixels.
 const MIN_CELL: (u32, u32) = (160, 120);
@@ -15,6 +15,26 @@ pub(crate) enum Corner {
     UpperLeft,
     LowerRight,
     LowerLeft,
+}
+
+/// Where along a vertical reference line its label goes (a horizontal line's label is
+/// always at its right end, `Top`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum LabelPlace {
+    Top,
+    Bottom,
+    Middle,
+}
+
+impl LabelPlace {
+    /// The label's vertical centre-line position in unit coordinates of the plot box.
+    fn unit_height(self) -> f64 {
+        match self {
+            LabelPlace::Top => 1.0,
+            LabelPlace::Bottom => 0.0,
+            LabelPlace::Middle => 0.5,
+        }
+    }
 }
 
 /// One panel, ready to draw.
@@ -31,6 +51,9 @@ pub(crate) struct PanelPlan<'a> {
     pub x_ticks: Ticks,
     pub y_ticks: Ticks,
     pub legend_corner: Corner,
+    /// Per reference line of the panel: where along the line its label goes
+    /// ([`ref_label_places`]).
+    pub ref_label_places: Vec<LabelPlace>,
 }
 
 /// A whole figure, ready to draw.
@@ -218,7 +241,9 @@ fn plan_panel(
     if panel.legend {
         legend_fits(panel, index, plot.1)?;
     }
-    let legend_corner = legend_corner(panel, scales, x, y, plot.1);
+    let samples = unit_samples(panel, scales, x, y);
+    let ref_label_places = ref_label_places(panel, &samples, scales, x, plot.1);
+    let legend_corner = legend_corner(panel, &samples, &ref_label_places, scales, x, y, plot.1);
     Ok(PanelPlan {
         panel,
         cell,
@@ -230,6 +255,7 @@ fn plan_panel(
         x_ticks,
         y_ticks,
         legend_corner,
+        ref_label_places,
     })
 }
 
@@ -258,6 +284,7 @@ fn plan_legend_only(
         x_ticks: ticks(),
         y_ticks: ticks(),
         legend_corner: Corner::UpperLeft,
+        ref_label_places: vec![LabelPlace::Top; panel.ref_lines.len()],
     })
 }
 
@@ -316,24 +343,21 @@ fn explicit_range(range: Option<(f64, f64)>, scale: Scale) -> Result<Option<(f64
     Ok(Some((lo, hi)))
 }
 
-/// The corner whose legend-sized patch covers the fewest data samples (points and
-/// points along the lines) and no reference-line label if a corner can avoid them all,
-/// preferring upper right, upper left, lower right, lower left.
-fn legend_corner(
+/// The data samples of `panel` in unit coordinates of its plot box (0 to 1 along each
+/// axis): its visible points, and nine points along each segment of the series drawn as
+/// lines.
+fn unit_samples(
     panel: &Panel,
     scales: (Scale, Scale),
     x: (f64, f64),
     y: (f64, f64),
-    plot: (u32, u32),
-) -> Corner {
-    let ((w, h), _) = legend_size(panel);
-    let fw = (w as f64 / plot.0.max(1) as f64).min(1.0);
-    let fh = (h as f64 / plot.1.max(1) as f64).min(1.0);
-    let unit =
-        |v: f64, r: (f64, f64), s: Scale| (s.fwd(v) - s.fwd(r.0)) / (s.fwd(r.1) - s.fwd(r.0));
+) -> Vec<(f64, f64)> {
     let mut samples: Vec<(f64, f64)> = Vec::new();
     for s in &panel.series {
         samples.extend(scale::visible_points(&s.points, scales, x, y));
+        if matches!(s.mark, Mark::Points | Mark::OpenPoints) {
+            continue;
+        }
         for piece in scale::line_pieces(&s.points, scales, x, y) {
             for w in piece.windows(2) {
                 let (p, q) = (
@@ -350,12 +374,100 @@ fn legend_corner(
             }
         }
     }
+    samples
+        .into_iter()
+        .map(|(a, b)| (unit(a, x, scales.0), unit(b, y, scales.1)))
+        .collect()
+}
+
+/// `v` in unit coordinates of the range `r` on scale `s`.
+fn unit(v: f64, r: (f64, f64), s: Scale) -> f64 {
+    (s.fwd(v) - s.fwd(r.0)) / (s.fwd(r.1) - s.fwd(r.0))
+}
+
+/// The horizontal extent, in unit coordinates, of the label of a vertical line at unit
+/// position `at`: beside the line, on its left when the line is in the right quarter
+/// (the label would be cut by the border), `label_width` wide.
+fn vertical_label_span(at: f64, label_width: f64) -> (f64, f64) {
+    if at > 0.75 {
+        (at - label_width, at)
+    } else {
+        (at, at + label_width)
+    }
+}
+
+/// For each reference line of `panel`: where its label goes. A vertical line's label goes
+/// to the place along the line (top, bottom, middle, preferred in that order) with the
+/// fewest data samples under it, within a marker's radius; a horizontal line's stays at
+/// its right end (`Top`).
+fn ref_label_places(
+    panel: &Panel,
+    samples: &[(f64, f64)],
+    scales: (Scale, Scale),
+    x: (f64, f64),
+    plot: (u32, u32),
+) -> Vec<LabelPlace> {
+    // A point marker's radius and the label's margin, in pixels.
+    const MARGIN: f64 = 6.0;
+    let (pw, ph) = (plot.0.max(1) as f64, plot.1.max(1) as f64);
+    panel
+        .ref_lines
+        .iter()
+        .map(|r| {
+            let Some(label) = r.label.as_ref().filter(|_| r.vertical) else {
+                return LabelPlace::Top;
+            };
+            if !(r.at.is_finite() && r.at >= x.0 && r.at <= x.1) {
+                return LabelPlace::Top;
+            }
+            let wl = (layout::text_width(label, text::REF_LABEL) + 8) as f64 / pw;
+            let (from, to) = vertical_label_span(unit(r.at, x, scales.0), wl);
+            let (mx, my) = (MARGIN / pw, MARGIN / ph);
+            let hl = (1.2 * text::REF_LABEL + 4.0) / ph;
+            let under = |place: LabelPlace| {
+                let (lo, hi) = match place {
+                    LabelPlace::Top => (1.0 - hl, 1.0),
+                    LabelPlace::Bottom => (0.0, hl),
+                    LabelPlace::Middle => (0.5 - hl / 2.0, 0.5 + hl / 2.0),
+                };
+                samples
+                    .iter()
+                    .filter(|&&(u, v)| {
+                        u >= from - mx && u <= to + mx && v >= lo - my && v <= hi + my
+                    })
+                    .count()
+            };
+            // `min_by_key` keeps the first of equal counts: the order is the preference.
+            [LabelPlace::Top, LabelPlace::Bottom, LabelPlace::Middle]
+                .into_iter()
+                .min_by_key(|&place| under(place))
+                .expect("three places")
+        })
+        .collect()
+}
+
+/// The corner whose legend-sized patch covers the fewest data samples (`samples`, in unit
+/// coordinates) and no reference-line label if a corner can avoid them all, preferring
+/// upper right, upper left, lower right, lower left. `label_places` tells, per reference
+/// line, where along it its label is ([`ref_label_places`]).
+fn legend_corner(
+    panel: &Panel,
+    samples: &[(f64, f64)],
+    label_places: &[LabelPlace],
+    scales: (Scale, Scale),
+    x: (f64, f64),
+    y: (f64, f64),
+    plot: (u32, u32),
+) -> Corner {
+    let ((w, h), _) = legend_size(panel);
+    let fw = (w as f64 / plot.0.max(1) as f64).min(1.0);
+    let fh = (h as f64 / plot.1.max(1) as f64).min(1.0);
     // The labels of the reference lines, in unit coordinates along their extent (a
-    // vertical line's at its top, beside the line, on its left near the right edge; a
-    // horizontal line's at its right end, leftwards): a corner that would hide one loses
-    // to any corner that hides only data.
+    // vertical line's at its place along the line, beside it; a horizontal line's at its
+    // right end, leftwards): a corner that would hide one loses to any corner that hides
+    // only data.
     let mut labels_at: Vec<(f64, f64)> = Vec::new();
-    for r in &panel.ref_lines {
+    for (r, &place) in panel.ref_lines.iter().zip(label_places) {
         let Some(label) = &r.label else { continue };
         let (range, scale) = if r.vertical {
             (x, scales.0)
@@ -367,14 +479,15 @@ fn legend_corner(
         }
         let at = unit(r.at, range, scale);
         let wl = (layout::text_width(label, text::REF_LABEL) + 8) as f64 / plot.0.max(1) as f64;
-        let (from, to) = match (r.vertical, at > 0.75) {
-            (true, true) => (at - wl, at),
-            (true, false) => (at, at + wl),
-            (false, _) => (1.0 - wl, 1.0),
+        let (from, to) = if r.vertical {
+            vertical_label_span(at, wl)
+        } else {
+            (1.0 - wl, 1.0)
         };
+        let end = place.unit_height();
         for k in 0..=8 {
             let t = from + (to - from) * k as f64 / 8.0;
-            labels_at.push(if r.vertical { (t, 1.0) } else { (t, at) });
+            labels_at.push(if r.vertical { (t, end) } else { (t, at) });
         }
     }
     let count = |right: bool, upper: bool| {
@@ -383,10 +496,7 @@ fn legend_corner(
             let in_y = if upper { v >= 1.0 - fh } else { v <= fh };
             in_x && in_y
         };
-        let data = samples
-            .iter()
-            .filter(|&&(a, b)| inside(unit(a, x, scales.0), unit(b, y, scales.1)))
-            .count();
+        let data = samples.iter().filter(|&&(u, v)| inside(u, v)).count();
         let hidden = labels_at.iter().filter(|&&(u, v)| inside(u, v)).count();
         data + hidden * (samples.len() + 1)
     };

@@ -12,7 +12,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::layout::{self, text};
 use super::output::{self, Picture};
-use super::plan::{Corner, FigurePlan, PanelPlan};
+use super::plan::{Corner, FigurePlan, LabelPlace, PanelPlan};
 use super::scale::Scale;
 use super::{font, scale, Figure, Mark, PlotError};
 
@@ -144,7 +144,7 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
         .set_all_tick_mark_size(layout::MAJOR_TICK)
         .draw()?;
 
-    for r in &panel.ref_lines {
+    for (r, &place) in panel.ref_lines.iter().zip(&p.ref_label_places) {
         let (range, other) = if r.vertical { (p.x, p.y) } else { (p.y, p.x) };
         if !(r.at.is_finite() && r.at >= range.0 && r.at <= range.1) {
             continue;
@@ -160,17 +160,24 @@ fn draw_chart<'a, DB: DrawingBackend + 'a>(
             let st = style(text::REF_LABEL, color);
             if r.vertical {
                 // Beside the line, on its left when it is near the right edge (the label
-                // would be cut by the panel's border).
+                // would be cut by the panel's border); at the top, bottom or middle of
+                // the line, where the plan found the fewest data.
                 let px = chart.backend_coord(&(r.at, other.1)).0;
                 let span = chart.plotting_area().get_pixel_range().0;
                 let near_right = px > span.start + 3 * (span.end - span.start) / 4;
-                let (st, dx) = if near_right {
-                    (st.pos(Pos::new(HPos::Right, VPos::Top)), -4)
+                let (h, dx) = if near_right {
+                    (HPos::Right, -4)
                 } else {
-                    (st, 4)
+                    (HPos::Left, 4)
+                };
+                let (v, end, dy) = match place {
+                    LabelPlace::Top => (VPos::Top, other.1, 4),
+                    LabelPlace::Bottom => (VPos::Bottom, other.0, -4),
+                    LabelPlace::Middle => (VPos::Center, middle(other, p.scales.1), 0),
                 };
                 chart.draw_series(once(
-                    EmptyElement::at((r.at, other.1)) + Text::new(label.clone(), (dx, 4), st),
+                    EmptyElement::at((r.at, end))
+                        + Text::new(label.clone(), (dx, dy), st.pos(Pos::new(h, v))),
                 ))?;
             } else {
                 let st = st.pos(Pos::new(HPos::Right, VPos::Bottom));
@@ -379,4 +386,9 @@ impl Ranged for AxisCoord {
     fn range(&self) -> std::ops::Range<f64> {
         self.range.0..self.range.1
     }
+}
+
+/// The middle of the range `r` on the scale `s` (the geometric mean on a log axis).
+fn middle(r: (f64, f64), s: Scale) -> f64 {
+    s.inv(0.5 * (s.fwd(r.0) + s.fwd(r.1)))
 }

@@ -715,3 +715,79 @@ fn the_legend_keeps_clear_of_a_reference_label() {
     let bare = panel.ref_line(RefLine::vertical(0.9, colors::GREY));
     assert_eq!(corner(&bare), Corner::UpperRight);
 }
+
+/// A vertical line's label goes to the place along the line with the fewest data under
+/// it, preferring the top, then the bottom, then the middle: to the bottom when points sit
+/// at the top beside the line, to the middle when points sit at both ends, at the top
+/// otherwise (also for an unlabelled or a horizontal line); the legend keeps clear of it.
+#[test]
+fn a_vertical_label_goes_where_the_data_are_not() {
+    use super::plan::{Corner, LabelPlace};
+    let plan = |p: &Panel| {
+        let fig = Figure::single(p.clone());
+        let plan = FigurePlan::new(&fig).unwrap();
+        (
+            plan.panels[0].ref_label_places.clone(),
+            plan.panels[0].legend_corner,
+        )
+    };
+    let axes = || {
+        Panel::new(
+            Axis::linear("x").range(0.0, 1.0),
+            Axis::linear("y").range(0.0, 1.0),
+        )
+    };
+    let line = || RefLine::vertical(0.9, colors::GREY).label("reference");
+    // Points at the top just left of the line: where its label would go.
+    let top = vec![(0.85, 0.99), (0.88, 0.98), (0.1, 0.5)];
+    let bottom: Vec<(f64, f64)> = top.iter().map(|&(a, b)| (a, 1.0 - b)).collect();
+    let crowded_top = axes()
+        .series(Series::points(colors::CAPSULE, top.clone()).label("data"))
+        .legend(true)
+        .ref_line(line());
+    let (places, corner) = plan(&crowded_top);
+    assert_eq!(places, vec![LabelPlace::Bottom]);
+    // The label at the lower right now: the legend goes elsewhere.
+    assert_ne!(corner, Corner::LowerRight);
+    let crowded_bottom = axes()
+        .series(Series::points(colors::CAPSULE, bottom.clone()))
+        .ref_line(line());
+    assert_eq!(plan(&crowded_bottom).0, vec![LabelPlace::Top]);
+    let both = axes()
+        .series(Series::points(
+            colors::CAPSULE,
+            top.iter().chain(&bottom).copied(),
+        ))
+        .ref_line(line());
+    assert_eq!(plan(&both).0, vec![LabelPlace::Middle]);
+    // An unlabelled line and a horizontal one: nothing to move.
+    let bare = axes()
+        .series(Series::points(colors::CAPSULE, top))
+        .ref_line(RefLine::vertical(0.9, colors::GREY))
+        .ref_line(RefLine::horizontal(0.5, colors::GREY).label("h"));
+    assert_eq!(plan(&bare).0, vec![LabelPlace::Top, LabelPlace::Top]);
+    // Drawn in each place without error, on a log axis too.
+    let dir = std::env::temp_dir().join(format!("rbcflow-plot-label-place-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = Panel::new(
+        Axis::log("x").range(0.1, 10.0),
+        Axis::log("y").range(1e-3, 1.0),
+    )
+    .series(Series::points(colors::CAPSULE, [(5.0, 0.9), (5.0, 1.1e-3)]))
+    .ref_line(RefLine::vertical(8.0, colors::GREY).label("reference"));
+    assert_eq!(plan(&log).0, vec![LabelPlace::Middle]);
+    for (name, p) in [
+        ("bottom", &crowded_top),
+        ("top", &crowded_bottom),
+        ("middle", &both),
+        ("log", &log),
+    ] {
+        let (png, svg) = (
+            dir.join(format!("{name}.png")),
+            dir.join(format!("{name}.svg")),
+        );
+        render::render(&Figure::single(p.clone()), &png, &svg).unwrap();
+        assert!(std::fs::read_to_string(&svg).unwrap().contains("reference"));
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}

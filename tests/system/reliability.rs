@@ -172,6 +172,42 @@ fn killed_and_stopped_cases_resume_to_the_same_result() {
     }
 }
 
+/// `--force` on a case stopped in its middle runs it from t = 0: the checkpoint is not
+/// resumed (no note, `resumed_at` null in the summary), and the forced run ends where an
+/// uninterrupted one does, with one time-series row per sample.
+#[test]
+fn force_runs_a_partial_case_from_the_start() {
+    let env = Env::with_text("force-partial", &tiny_with(false, END));
+    let cache = "cache";
+    let mut child = spawn(&env.dir, &["case", "tiny/a"], cache);
+    let at = wait_for_checkpoint(&mut child, &env.dir, cache, 0.3 * END);
+    signal(&child, "TERM");
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(143), "{}", text(&out));
+    let forced = spawn(&env.dir, &["case", "tiny/a", "--force"], cache)
+        .wait_with_output()
+        .unwrap();
+    assert!(forced.status.success(), "{}", text(&forced));
+    assert!(
+        !String::from_utf8_lossy(&forced.stderr).contains("resuming"),
+        "checkpoint at t* = {at} resumed under --force: {}",
+        text(&forced)
+    );
+    let run = run_dir(&env.dir, cache).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["resumed_at"].is_null(), "{}", summary["resumed_at"]);
+    assert!(run.parent().unwrap().join("complete.json").exists());
+    let whole = spawn(&env.dir, &["case", "tiny/a"], "whole")
+        .wait_with_output()
+        .unwrap();
+    assert!(whole.status.success(), "{}", text(&whole));
+    let ts = |c: &str| {
+        std::fs::read_to_string(run_dir(&env.dir, c).unwrap().join("timeseries.csv")).unwrap()
+    };
+    assert_eq!(ts(cache), ts("whole"));
+}
+
 /// Two `rbcflow run` on one cache at once: each case is computed by one of them (its
 /// progress lines appear once over both), neither fails, both write the same checks.
 #[test]
