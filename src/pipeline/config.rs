@@ -316,7 +316,7 @@ pub struct SeriesSpec {
     /// A case name, or a prefix followed by `*` (sweep panels: the points of a series).
     pub cases: String,
     pub label: Option<String>,
-    /// "line" (default), "dashed", "points", "line-points", "open-points".
+    /// "line" (default), "dashed", "dotted", "points", "line-points", "open-points".
     pub mark: Option<String>,
     /// Timeseries: this series' column instead of the panel's `y` (e.g. a part of it).
     pub y: Option<String>,
@@ -881,7 +881,7 @@ impl Pipeline {
                         if crate::pipeline::figures::parse_mark(m).is_none() {
                             return Err(self.err(
                                 format!("{pk}.series.mark"),
-                                format!("{m:?} (allowed: line, dashed, points, line-points, open-points)"),
+                                format!("{m:?} (allowed: line, dashed, dotted, points, line-points, open-points)"),
                             ));
                         }
                     }

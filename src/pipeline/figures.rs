@@ -62,11 +62,12 @@ pub fn model_color(kind: ModelKind) -> Rgb {
     }
 }
 
-/// `"line"`, `"dashed"`, `"points"`, `"line-points"`, `"open-points"`.
+/// `"line"`, `"dashed"`, `"dotted"`, `"points"`, `"line-points"`, `"open-points"`.
 pub fn parse_mark(s: &str) -> Option<Mark> {
     match s {
         "line" => Some(Mark::Line),
         "dashed" => Some(Mark::Dashed),
+        "dotted" => Some(Mark::Dotted),
         "points" => Some(Mark::Points),
         "line-points" => Some(Mark::LinePoints),
         "open-points" => Some(Mark::OpenPoints),

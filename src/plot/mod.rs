@@ -123,6 +123,9 @@ pub enum Mark {
     Line,
     /// Dashed line, 2 px.
     Dashed,
+    /// Dotted line, 2 px: dots 2 px long, 4 px apart (a third line style beside solid and
+    /// dashed, e.g. the paper's figure 21).
+    Dotted,
     /// Filled circles, no line.
     Points,
     /// Solid line with filled circles at the data points.
@@ -160,6 +163,9 @@ impl Series {
     /// A dashed line.
     pub fn dashed(color: Rgb, points: impl IntoIterator<Item = (f64, f64)>) -> Self {
         Self::new(Mark::Dashed, color, points)
+    }
+    pub fn dotted(color: Rgb, points: impl IntoIterator<Item = (f64, f64)>) -> Self {
+        Self::new(Mark::Dotted, color, points)
     }
     /// Filled circles.
     pub fn points(color: Rgb, points: impl IntoIterator<Item = (f64, f64)>) -> Self {

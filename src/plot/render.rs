@@ -246,6 +246,12 @@ fn draw_series_and_legend<'a, DB: DrawingBackend + 'a>(
                     chart.draw_series(DashedLineSeries::new(piece, 9, 6, line))?;
                 }
             }
+            Mark::Dotted => {
+                for piece in pieces {
+                    // A 1 px dash of the 2 px stroke draws a 2 px dot; 5 px gaps leave 4.
+                    chart.draw_series(DashedLineSeries::new(piece, 1, 5, line))?;
+                }
+            }
             Mark::Points | Mark::OpenPoints => {}
         }
         let pts = || scale::visible_points(&s.points, p.scales, p.x, p.y);
@@ -260,7 +266,7 @@ fn draw_series_and_legend<'a, DB: DrawingBackend + 'a>(
             Mark::OpenPoints => {
                 chart.draw_series(pts().into_iter().map(|pt| Circle::new(pt, 6, line)))?;
             }
-            Mark::Line | Mark::Dashed => {}
+            Mark::Line | Mark::Dashed | Mark::Dotted => {}
         }
     }
 
@@ -322,8 +328,8 @@ fn draw_colorbar<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Sets the legend sample of a series drawn as `mark`: a short line, dashes, a dot, or
-/// a line with a dot (pixel offsets from the sample's anchor).
+/// Sets the legend sample of a series drawn as `mark`: a short line, dashes, dots, a dot,
+/// or a line with a dot (pixel offsets from the sample's anchor).
 fn legend_glyph<'a, DB: DrawingBackend + 'a>(
     anno: &mut SeriesAnno<'a, DB>,
     mark: Mark,
@@ -338,6 +344,10 @@ fn legend_glyph<'a, DB: DrawingBackend + 'a>(
             EmptyElement::at(at)
                 + PathElement::new(vec![(0, 0), (8, 0)], line)
                 + PathElement::new(vec![(14, 0), (24, 0)], line)
+        }),
+        Mark::Dotted => anno.legend(move |at| {
+            let dot = |x: i32| PathElement::new(vec![(x, 0), (x + 2, 0)], line);
+            EmptyElement::at(at) + dot(0) + dot(6) + dot(12) + dot(18)
         }),
         Mark::Points => anno.legend(move |at| EmptyElement::at(at) + Circle::new((12, 0), 3, dot)),
         Mark::OpenPoints => {

@@ -791,3 +791,39 @@ fn a_vertical_label_goes_where_the_data_are_not() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// The three line styles along a horizontal line: solid covers it, dashed about 60 % of
+/// it (9 px on, 6 off), dotted about a third (2 on, 4 off), each in its own colour only.
+#[test]
+fn solid_dashed_and_dotted_lines_cover_their_share_of_a_line() {
+    let dir = scratch("line-styles");
+    let cover = |mark: super::Mark| {
+        let (png, svg) = (dir.join("l.png"), dir.join("l.svg"));
+        let panel = Panel::new(
+            Axis::linear("x").range(0.0, 4.0),
+            Axis::linear("y").range(0.0, 4.0),
+        )
+        .series(Series::new(mark, colors::CAPSULE, [(0.5, 2.0), (3.5, 2.0)]));
+        let fig = Figure::single(panel);
+        render(&fig, &png, &svg).unwrap();
+        let img = Image::read(&png);
+        let plan = FigurePlan::new(&fig).unwrap();
+        let ((x0, y0), (w, h)) = plan.panels[0].plot;
+        let cy = (y0 as f64 + 0.5 * (h - 1) as f64).round() as u32;
+        // The columns of the line's middle half, each counted once if any of its pixels
+        // within 2 px of the line is blue.
+        let (a, b) = (x0 as u32 + 3 * w / 8, x0 as u32 + 5 * w / 8);
+        let on = (a..b)
+            .filter(|&x| img.count(colors::CAPSULE, x..x + 1, cy - 2..cy + 3) > 0)
+            .count();
+        on as f64 / (b - a) as f64
+    };
+    let (solid, dashed, dotted) = (
+        cover(super::Mark::Line),
+        cover(super::Mark::Dashed),
+        cover(super::Mark::Dotted),
+    );
+    assert!(solid > 0.99, "solid covers {solid}");
+    assert!((0.5..0.75).contains(&dashed), "dashed covers {dashed}");
+    assert!((0.25..0.5).contains(&dotted), "dotted covers {dotted}");
+}
