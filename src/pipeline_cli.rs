@@ -195,9 +195,12 @@ pub fn archive(a: ArchiveArgs) -> Result {
     Ok(())
 }
 
-/// Says why a figure was not drawn (nothing when it was), and which of its earlier files
-/// were removed.
+/// Says why a figure was not drawn, or which of its series reach beyond its axes when it
+/// was, and which of its earlier files were removed.
 fn say_not_drawn(f: &FigureOutcome) {
+    for c in &f.clipped {
+        eprintln!("figure {}: data beyond the axes, drawn clipped: {c}", f.id);
+    }
     if !f.missing.is_empty() {
         eprintln!(
             "figure {}: not drawn, cases missing from the cache: {}",
@@ -274,9 +277,7 @@ pub fn figures(a: RunArgs) -> Result {
     let (p, o) = setup(&a.common, 1, false, a.figures)?;
     let out = pipeline::figures(&p, &o)?;
     for f in &out.figures {
-        if f.files.is_empty() {
-            say_not_drawn(f);
-        } else {
+        if !f.files.is_empty() {
             println!(
                 "figure {}: {}",
                 f.id,
@@ -287,6 +288,7 @@ pub fn figures(a: RunArgs) -> Result {
                     .join(", ")
             );
         }
+        say_not_drawn(f);
     }
     Ok(())
 }

@@ -32,6 +32,10 @@ pub struct FigureOutcome {
     /// When not drawn: the figure's files left in the folder by an earlier render, now
     /// removed, so that the folder holds exactly what the report shows.
     pub removed: Vec<PathBuf>,
+    /// When drawn: each series with data beyond a given axis range of its panel (its line
+    /// clipped at the frame; [`crate::plot::Clipped`]), said on the terminal and in the
+    /// report so that no data leaves a figure unsaid. Empty when everything is inside.
+    pub clipped: Vec<String>,
 }
 
 /// For every figure of `figures` that was not drawn, removes `dir/ID.png` and `dir/ID.svg`
@@ -111,6 +115,7 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
         missing: Vec::new(),
         removed: Vec::new(),
         error: None,
+        clipped: Vec::new(),
     };
     // Every case the figure draws, once.
     let mut drawn: Vec<String> = Vec::new();
@@ -180,7 +185,10 @@ fn render_one(spec: &FigureSpec, all_names: &[String], d: &StudyData, dir: &Path
     let png = dir.join(format!("{}.png", spec.id));
     let svg = dir.join(format!("{}.svg", spec.id));
     match crate::plot::render(&fig, &png, &svg) {
-        Ok(()) => out.files = vec![png, svg],
+        Ok(clipped) => {
+            out.files = vec![png, svg];
+            out.clipped = clipped.iter().map(ToString::to_string).collect();
+        }
         Err(e) => out.error = Some(e.to_string()),
     }
     out

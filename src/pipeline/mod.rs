@@ -924,6 +924,7 @@ fn other_figures(p: &Pipeline, dir: &Path) -> Vec<FigureOutcome> {
             missing: Vec::new(),
             removed: Vec::new(),
             error: r.err().map(|e| e.to_string()),
+            clipped: Vec::new(),
         });
     }
     if let Some(spec) = &p.file.perf {

@@ -65,6 +65,7 @@ pub fn render(spec: &PerfSpec, base: &Path, dir: &Path) -> FigureOutcome {
         missing: Vec::new(),
         removed: Vec::new(),
         error: None,
+        clipped: Vec::new(),
     };
     let path = base.join(&spec.records);
     let records = match std::fs::read_to_string(&path)
@@ -130,7 +131,10 @@ pub fn render(spec: &PerfSpec, base: &Path, dir: &Path) -> FigureOutcome {
         .panel(memory);
     let (png, svg) = (dir.join("perf-scaling.png"), dir.join("perf-scaling.svg"));
     match crate::plot::render(&fig, &png, &svg) {
-        Ok(()) => out.files = vec![png, svg],
+        Ok(clipped) => {
+            out.files = vec![png, svg];
+            out.clipped = clipped.iter().map(ToString::to_string).collect();
+        }
         Err(e) => out.error = Some(e.to_string()),
     }
     out

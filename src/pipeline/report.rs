@@ -154,6 +154,13 @@ pub fn write(
             let _ = writeln!(s, "### {}: {}\n", f.id, f.title);
             if !f.files.is_empty() {
                 let _ = writeln!(s, "![{}]({}.png)\n", f.id, f.id);
+                if !f.clipped.is_empty() {
+                    let _ = writeln!(
+                        s,
+                        "**Data beyond the axes, drawn clipped:** {}.\n",
+                        f.clipped.join("; ")
+                    );
+                }
             } else if !f.missing.is_empty() {
                 let _ = writeln!(
                     s,

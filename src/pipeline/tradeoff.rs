@@ -736,6 +736,7 @@ pub fn render(
             missing: Vec::new(),
             removed: Vec::new(),
             error: None,
+            clipped: Vec::new(),
         };
         let pending: Vec<&str> = st
             .settings
@@ -832,7 +833,10 @@ pub fn render(
         }
         let (png, svg) = (dir.join(format!("{id}.png")), dir.join(format!("{id}.svg")));
         match crate::plot::render(&fig, &png, &svg) {
-            Ok(()) => outcome.files = vec![png, svg],
+            Ok(clipped) => {
+                outcome.files = vec![png, svg];
+                outcome.clipped = clipped.iter().map(ToString::to_string).collect();
+            }
             Err(e) => outcome.error = Some(e.to_string()),
         }
         out.push(outcome);

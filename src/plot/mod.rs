@@ -31,7 +31,8 @@
 //!   padded by 5 % of the span (in decades on a log axis); non-finite values are
 //!   ignored, and so are values `<= 0` on a log axis.
 //! - A non-finite point (or one `<= 0` on a log axis) breaks a line: it leaves a gap.
-//! - Lines are clipped to the axis ranges; points outside them are not drawn.
+//! - Lines are clipped to the axis ranges; points outside them are not drawn. [`render`]
+//!   returns every series with data beyond a range ([`Clipped`]), for the caller to report.
 //! - A panel with nothing drawable is [`PlotError::EmptyPanel`], never a blank plot.
 //! - `equal_aspect` widens one range so that one unit has the same length in pixels on
 //!   both axes (linear axes only).
@@ -477,6 +478,37 @@ impl Figure {
     /// and note strips.
     pub fn pixel_size(&self) -> (u32, u32) {
         layout::FigureLayout::new(self).size
+    }
+}
+
+/// A series with data beyond a panel's axis range: its line drawn clipped at the frame,
+/// its points outside left out ([`render`] returns every one).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clipped {
+    /// The panel's index (0-based, in `Figure::panels`) and its letter.
+    pub panel: usize,
+    pub letter: Option<String>,
+    /// The series' label (`series K` for an unlabelled one, K its index in the panel).
+    pub series: String,
+    /// "x" or "y".
+    pub axis: &'static str,
+    /// The smallest and largest of the series' values on that axis.
+    pub data: (f64, f64),
+    /// The axis range the panel was drawn with.
+    pub range: (f64, f64),
+}
+
+impl std::fmt::Display for Clipped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let panel = self
+            .letter
+            .clone()
+            .unwrap_or_else(|| format!("panel {}", self.panel));
+        write!(
+            f,
+            "{panel}: {} spans {} = {:.4} to {:.4}, beyond the {} range [{:.4}, {:.4}]",
+            self.series, self.axis, self.data.0, self.data.1, self.axis, self.range.0, self.range.1
+        )
     }
 }
 

@@ -3,7 +3,7 @@
 
 use super::layout::{self, text, FigureLayout};
 use super::scale::{self, Scale, Ticks};
-use super::{Figure, Mark, Panel, PlotError};
+use super::{Clipped, Figure, Mark, Panel, PlotError};
 
 /// Smallest cell accepted, in pixels.
 const MIN_CELL: (u32, u32) = (160, 120);
@@ -54,6 +54,8 @@ pub(crate) struct PanelPlan<'a> {
     /// Per reference line of the panel: where along the line its label goes
     /// ([`ref_label_places`]).
     pub ref_label_places: Vec<LabelPlace>,
+    /// The series with data beyond the final ranges ([`clipped_series`]).
+    pub clipped: Vec<Clipped>,
 }
 
 /// A whole figure, ready to draw.
@@ -244,6 +246,7 @@ fn plan_panel(
     let samples = unit_samples(panel, scales, x, y);
     let ref_label_places = ref_label_places(panel, &samples, scales, x, plot.1);
     let legend_corner = legend_corner(panel, &samples, &ref_label_places, scales, x, y, plot.1);
+    let clipped = clipped_series(panel, index, scales, x, y);
     Ok(PanelPlan {
         panel,
         cell,
@@ -256,7 +259,54 @@ fn plan_panel(
         y_ticks,
         legend_corner,
         ref_label_places,
+        clipped,
     })
+}
+
+/// The series of `panel` (its index `index`) with admitted points beyond the final ranges
+/// `x`, `y` (after `equal_aspect` widened one): on each axis, the extent of the points and
+/// the range, compared on the axis's scale (decades on a log axis) with a tolerance of
+/// 1e-9 of the range's span. Such a line is drawn clipped and such points not at all:
+/// data lost from the picture, which the caller reports.
+pub(crate) fn clipped_series(
+    panel: &Panel,
+    index: usize,
+    scales: (Scale, Scale),
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Vec<Clipped> {
+    let mut out = Vec::new();
+    for (k, s) in panel.series.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|&(a, b)| scales.0.admits(a) && scales.1.admits(b))
+            .collect();
+        let axes = [("x", scales.0, x), ("y", scales.1, y)];
+        for (i, (axis, scale, range)) in axes.into_iter().enumerate() {
+            let values = pts.iter().map(|p| if i == 0 { p.0 } else { p.1 });
+            let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            });
+            if lo > hi {
+                continue; // no admitted point
+            }
+            let (r0, r1) = (scale.fwd(range.0), scale.fwd(range.1));
+            let tol = 1e-9 * (r1 - r0);
+            if scale.fwd(lo) < r0 - tol || scale.fwd(hi) > r1 + tol {
+                out.push(Clipped {
+                    panel: index,
+                    letter: panel.letter.clone(),
+                    series: s.label.clone().unwrap_or_else(|| format!("series {k}")),
+                    axis,
+                    data: (lo, hi),
+                    range,
+                });
+            }
+        }
+    }
+    out
 }
 
 /// A legend panel: no tick labels, so the plot box takes the cell's width, and the legend
@@ -285,6 +335,7 @@ fn plan_legend_only(
         y_ticks: ticks(),
         legend_corner: Corner::UpperLeft,
         ref_label_places: vec![LabelPlace::Top; panel.ref_lines.len()],
+        clipped: Vec::new(),
     })
 }
 

@@ -14,15 +14,21 @@ use super::layout::{self, text};
 use super::output::{self, Picture};
 use super::plan::{Corner, FigurePlan, LabelPlace, PanelPlan};
 use super::scale::Scale;
-use super::{font, scale, Figure, Mark, PlotError};
+use super::{font, scale, Clipped, Figure, Mark, PlotError};
 
 /// Draws `fig` and writes it to `png` (must end in `.png`) and `svg`, creating their
 /// parent directories. Checks the whole figure first: a panel without drawable data is
-/// [`PlotError::EmptyPanel`] and nothing is written.
-pub fn render(fig: &Figure, png: &Path, svg: &Path) -> Result<(), PlotError> {
+/// [`PlotError::EmptyPanel`] and nothing is written. Returns the series drawn with data
+/// beyond a given axis range ([`Clipped`]; empty when every point is inside the frame).
+pub fn render(fig: &Figure, png: &Path, svg: &Path) -> Result<Vec<Clipped>, PlotError> {
     font::ensure_registered()?;
     let plan = FigurePlan::new(fig)?;
-    output::write_both(&plan, png, svg)
+    output::write_both(&plan, png, svg)?;
+    Ok(plan
+        .panels
+        .iter()
+        .flat_map(|p| p.clipped.iter().cloned())
+        .collect())
 }
 
 type DrawResult<DB> = Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;

@@ -194,6 +194,47 @@ fn two_panel_figure_writes_png_and_svg_of_the_requested_size() {
 }
 
 #[test]
+fn data_beyond_a_given_range_is_returned_with_its_extent() {
+    let dir = scratch("clipped");
+    let (png, svg) = (dir.join("c.png"), dir.join("c.svg"));
+    let linear = Panel::new(Axis::linear("x").range(0.0, 1.0), Axis::linear("y"))
+        .letter("(a)")
+        .series(Series::line(colors::BLACK, [(0.0, 1.0), (1.0, 2.0)]).label("inside"))
+        .series(Series::line(colors::CAPSULE, [(-0.5, 1.0), (2.0, 1.5)]).label("wide"));
+    // On a log axis a value <= 0 is not data (a gap), not data beyond the range.
+    let log = Panel::new(Axis::linear("x"), Axis::log("y").range(1.0, 100.0))
+        .series(Series::points(colors::BLACK, [(0.0, 0.0), (1.0, 50.0)]))
+        .series(Series::points(colors::CAPSULE, [(0.0, 2.0), (1.0, 1000.0)]));
+    // equal_aspect widens x in a wide panel: x = 1.5 is inside the range drawn.
+    let wide = Panel::new(
+        Axis::linear("x").range(-1.0, 1.0),
+        Axis::linear("y").range(-1.0, 1.0),
+    )
+    .equal_aspect(true)
+    .series(Series::line(colors::BLACK, [(-1.5, 0.0), (1.5, 0.5)]));
+    let fig = Figure::new(1, 3)
+        .panel_size(800, 400)
+        .panel(linear)
+        .panel(log)
+        .panel(wide);
+    let clipped = render(&fig, &png, &svg).unwrap();
+    assert_eq!(clipped.len(), 2, "{clipped:?}");
+    let (a, b) = (&clipped[0], &clipped[1]);
+    assert_eq!(
+        (a.panel, a.letter.as_deref(), a.series.as_str()),
+        (0, Some("(a)"), "wide")
+    );
+    assert_eq!((a.axis, a.data, a.range), ("x", (-0.5, 2.0), (0.0, 1.0)));
+    assert_eq!((b.panel, b.series.as_str(), b.axis), (1, "series 1", "y"));
+    assert_eq!((b.data, b.range), ((2.0, 1000.0), (1.0, 100.0)));
+    assert_eq!(
+        a.to_string(),
+        "(a): wide spans x = -0.5000 to 2.0000, beyond the x range [0.0000, 1.0000]"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
 fn a_panel_without_drawable_data_is_an_error_and_nothing_is_written() {
     let dir = scratch("empty");
     let (png, svg) = (dir.join("e.png"), dir.join("e.svg"));
