@@ -197,7 +197,7 @@ pub fn archive(a: ArchiveArgs) -> Result {
 
 /// Says why a figure was not drawn, or which of its series reach beyond its axes when it
 /// was, and which of its earlier files were removed.
-fn say_not_drawn(f: &FigureOutcome) {
+fn say_figure_outcome(f: &FigureOutcome) {
     for c in &f.clipped {
         eprintln!("figure {}: data beyond the axes, drawn clipped: {c}", f.id);
     }
@@ -217,7 +217,7 @@ fn say_not_drawn(f: &FigureOutcome) {
 
 fn summarise(o: &Options, out: &Outcome, report: bool) -> Result {
     for f in &out.figures {
-        say_not_drawn(f);
+        say_figure_outcome(f);
     }
     for r in &out.rows {
         if r.verdict == "skipped" {
@@ -288,7 +288,7 @@ pub fn figures(a: RunArgs) -> Result {
                     .join(", ")
             );
         }
-        say_not_drawn(f);
+        say_figure_outcome(f);
     }
     Ok(())
 }
