@@ -37,7 +37,7 @@ pub const SHEAR_QUANTITIES: [(&str, &str); 19] = [
     ("swing_frequency", "frequency of theta_ellipsoid from its crossings of the mean, up and down, over the second half (cycles per t*; NaN with fewer than two crossings)"),
     ("d_frequency", "frequency of D from its crossings of the mean over the second half (cycles per t*)"),
     ("d_skewness", "skewness of D over the second half (0 for a waveform symmetric about its mean)"),
-    ("t_settle", "the last time (t*) at which D or theta_ellipsoid/pi lies outside its second-half range widened by 10 % of that range (+1e-3): the length of the transient"),
+    ("t_settle", "the last time (t*) at which D or theta_ellipsoid/pi lies outside its late band, its range over its last period (its mean crossings over the second half; the second half if it has no shorter period) widened by 10 % of that range (+1e-3): the length of the transient"),
     ("concavity_yz_t11", "largest concave pocket of the (y, z) section through the centroid at t* = 11, relative to its convex hull (observe::convexity; below 1e-3 is convex)"),
     ("concavity_xy_t11", "the same for the (x, y) section at t* = 11"),
     ("xy_concave_fraction", "fraction of the snapshots of the second half whose (x, y) section has a concave pocket of at least 1e-3 of its hull (the S shape)"),
@@ -86,9 +86,27 @@ fn late_range(t: &[f64], y: &[f64]) -> (f64, f64) {
     )
 }
 
-/// The last time at which `y` leaves its second-half range widened by 10 % (+1e-3).
+/// The last time at which `y` leaves its late band: its range over its last period (from
+/// its mean crossings over the second half; the whole second half when it has no period or
+/// a longer one) widened by 10 % of that range (+1e-3). A second-half band would count
+/// swings that still decay inside the second half as settled, and so compare two runs by
+/// where their last large swing falls against `t_end / 2` (the prolate tank-treading runs,
+/// docs/design.md, seventeenth session).
 fn settle_time(t: &[f64], y: &[f64]) -> f64 {
-    let (lo, hi) = late_range(t, y);
+    let t_end = t.last().copied().unwrap_or(0.0);
+    let half = t_end / 2.0;
+    let period = 1.0 / crossing_frequency(t, y, half);
+    let from = if period.is_finite() && period > 0.0 {
+        half.max(t_end - period)
+    } else {
+        half
+    };
+    let (lo, hi) = min_max(
+        t.iter()
+            .zip(y)
+            .filter(|(tt, _)| **tt >= from)
+            .map(|(_, &v)| v),
+    );
     if hi.is_nan() || lo.is_nan() || hi < lo {
         return f64::NAN;
     }
@@ -323,5 +341,26 @@ mod tests {
         assert!(ts > 2.0 && ts < 3.5, "{ts}");
         let flat = vec![0.3; t.len()];
         assert_eq!(settle_time(&t, &flat), 0.0);
+    }
+
+    /// An oscillation whose amplitude still falls inside the second half has not settled
+    /// there: the band is its last period's. sin(2 pi t / 10), amplitude 1 until t = 40
+    /// and 0.5 after, over 64: the second-half band holds the large swings (t_settle 0),
+    /// the last period's (0.5 widened by 10 % of its range and 1e-3, to 0.601) ends the transient at the last large
+    /// extremum before t = 40, the trough at 37.5.
+    #[test]
+    fn settle_time_of_an_oscillation_still_decaying_in_the_second_half() {
+        let t: Vec<f64> = (0..=6400).map(|k| k as f64 * 0.01).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&s| {
+                let a = if s < 40.0 { 1.0 } else { 0.5 };
+                a * (2.0 * std::f64::consts::PI * s / 10.0).sin()
+            })
+            .collect();
+        let ts = settle_time(&t, &y);
+        // |sin| > 0.601 around the trough at 37.5 until 37.5 + 10 acos(0.601) / (2 pi).
+        let end = 37.5 + 10.0 * (0.601f64).acos() / (2.0 * std::f64::consts::PI);
+        assert!((ts - end).abs() < 0.02, "{ts} against {end}");
     }
 }
