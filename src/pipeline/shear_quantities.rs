@@ -76,8 +76,13 @@ pub fn add_theta_ellipsoid(series: &mut Table) {
     }
 }
 
+/// The range of `y` over the second half of the run.
 fn late_range(t: &[f64], y: &[f64]) -> (f64, f64) {
-    let from = t.last().copied().unwrap_or(0.0) / 2.0;
+    range_from(t, y, t.last().copied().unwrap_or(0.0) / 2.0)
+}
+
+/// The range of `y` over the samples with `t >= from`.
+fn range_from(t: &[f64], y: &[f64], from: f64) -> (f64, f64) {
     min_max(
         t.iter()
             .zip(y)
@@ -101,12 +106,7 @@ fn settle_time(t: &[f64], y: &[f64]) -> f64 {
     } else {
         half
     };
-    let (lo, hi) = min_max(
-        t.iter()
-            .zip(y)
-            .filter(|(tt, _)| **tt >= from)
-            .map(|(_, &v)| v),
-    );
+    let (lo, hi) = range_from(t, y, from);
     if hi.is_nan() || lo.is_nan() || hi < lo {
         return f64::NAN;
     }
