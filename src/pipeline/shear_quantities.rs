@@ -345,9 +345,9 @@ mod tests {
 
     /// An oscillation whose amplitude still falls inside the second half has not settled
     /// there: the band is its last period's. sin(2 pi t / 10), amplitude 1 until t = 40
-    /// and 0.5 after, over 64: the second-half band holds the large swings (t_settle 0),
-    /// the last period's (0.5 widened by 10 % of its range and 1e-3, to 0.601) ends the transient at the last large
-    /// extremum before t = 40, the trough at 37.5.
+    /// and 0.5 after, over 64: the second-half band holds the large swings (t_settle 0);
+    /// the last period's (0.5 widened by 10 % of its range and 1e-3, to 0.601) ends the
+    /// transient where the last large swing, the trough at 37.5, comes back inside it.
     #[test]
     fn settle_time_of_an_oscillation_still_decaying_in_the_second_half() {
         let t: Vec<f64> = (0..=6400).map(|k| k as f64 * 0.01).collect();
