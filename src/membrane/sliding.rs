@@ -247,25 +247,74 @@ impl Sliding {
         Ok(p)
     }
 
-    /// `L = M^-1 C^T` and the LU of `S`, built once.
+    /// `L = M^-1 C^T` and the LU of `S = C L`, built once. Column `k` of `L` is
+    /// [`Sliding::lift`] of the unit vector `e_k`, whose right-hand side `C^T e_k` has at
+    /// control point `i` the components `normal_mass[c]_ik`: all `3n` scalar right-hand
+    /// sides are solved at once ([`MassMatrix::solve_rows_in_place`]), and `S = C L` is
+    /// summed row by row as [`Sliding::apply_c`] sums each column (component by component,
+    /// each product sum in row order), so that `L` and `S` are bit for bit those of `n`
+    /// separate lifts (test `dense_projector_is_that_of_separate_lifts`) at a fraction of
+    /// their cost (the lifts were 6 % of a level-3 vesicle-capsule run).
     fn dense(&self) -> &DenseProjector {
         self.dense.get_or_init(|| {
             let n = self.quad.n_control();
-            let w = 3 * n;
-            let cols: Vec<Vec<Point>> = (0..n)
-                .into_par_iter()
-                .map(|k| {
-                    let mut e = vec![0.0; n];
-                    e[k] = 1.0;
-                    self.lift(&e)
-                })
-                .collect();
-            let l = DenseMatrix::from_fn(w, n, |r, k| cols[k][r / 3][r % 3]);
-            // S = C L: column k is C applied to column k of L.
-            let s_cols: Vec<Vec<f64>> = cols.par_iter().map(|col| self.apply_c(col)).collect();
-            let s = DenseMatrix::from_fn(n, n, |j, k| s_cols[k][j]).lu();
+            let (l, s) = self.dense_parts();
+            let s = DenseMatrix::from_row_major(n, n, &s).lu();
             Arc::new(DenseProjector { l, s })
         })
+    }
+
+    /// `L` (`3n x n`) and `S = C L` (row-major `n x n`) for [`Sliding::dense`].
+    fn dense_parts(&self) -> (DenseMatrix, Vec<f64>) {
+        let n = self.quad.n_control();
+        let w = 3 * n;
+        // Row-major n x 3n: row i, column 3 k + c = (C^T e_k)_i[c], then M^-1 of every
+        // column.
+        let mut x = vec![0.0; n * w];
+        for (c, mat) in self.normal_mass.iter().enumerate() {
+            for i in 0..n {
+                for (k, v) in mat.row(i) {
+                    x[i * w + 3 * k + c] = v;
+                }
+            }
+        }
+        self.mass.solve_rows_in_place(&mut x, w);
+        let l = DenseMatrix::from_fn(w, n, |r, k| x[(r / 3) * w + 3 * k + r % 3]);
+        // S_jk = sum_c (normal_mass[c] L_c)_jk, L_c the rows 3 i + c of L.
+        let mut s = vec![0.0; n * n];
+        s.par_chunks_mut(n).enumerate().for_each(|(j, s_row)| {
+            let mut t = vec![0.0; n];
+            for (c, mat) in self.normal_mass.iter().enumerate() {
+                t.iter_mut().for_each(|v| *v = 0.0);
+                for (i, v) in mat.row(j) {
+                    let xi = &x[i * w..(i + 1) * w];
+                    t.iter_mut()
+                        .enumerate()
+                        .for_each(|(k, tk)| *tk += xi[3 * k + c] * v);
+                }
+                s_row.iter_mut().zip(&t).for_each(|(o, tk)| *o += tk);
+            }
+        });
+        (l, s)
+    }
+
+    /// The dense projector as `n` separate lifts, column by column: the definition
+    /// [`Sliding::dense`] is checked against.
+    #[cfg(test)]
+    fn dense_by_lifts(&self) -> (DenseMatrix, Vec<f64>) {
+        let n = self.quad.n_control();
+        let w = 3 * n;
+        let cols: Vec<Vec<Point>> = (0..n)
+            .map(|k| {
+                let mut e = vec![0.0; n];
+                e[k] = 1.0;
+                self.lift(&e)
+            })
+            .collect();
+        let l = DenseMatrix::from_fn(w, n, |r, k| cols[k][r / 3][r % 3]);
+        let s_cols: Vec<Vec<f64>> = cols.iter().map(|col| self.apply_c(col)).collect();
+        let s = (0..n * n).map(|r| s_cols[r % n][r / n]).collect();
+        (l, s)
     }
 
     /// `C Y` (`n x m`) for a row-major `3n x m` matrix `y`.
@@ -654,5 +703,54 @@ impl Sliding {
             }
         }
         Ok(if den > 0.0 { (num / den).sqrt() } else { 0.0 })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::membrane::MechanicsParams;
+    use crate::shapes::{Axis, ShapeKind, ShapeSpec};
+
+    /// [`Sliding::dense`]'s block construction of `L = M^-1 C^T` and `S = C L` gives, bit
+    /// for bit, the `n` separate lifts it replaced, on a deformed level-1 discocyte (`3n`
+    /// = 126 right-hand sides: two blocks of the block solve). Positive zeros and negative
+    /// zeros count as equal (a sum of `0 * a` terms may give either; neither reaches a
+    /// nonzero value).
+    #[test]
+    fn dense_projector_is_that_of_separate_lifts() {
+        let shape = ShapeSpec {
+            kind: ShapeKind::Biconcave,
+            axis: Axis::Z,
+            level: 1,
+        }
+        .build()
+        .unwrap();
+        let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default()).unwrap();
+        let x: Vec<Point> = shape
+            .control
+            .iter()
+            .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
+            .collect();
+        let mass = Arc::new(MassMatrix::new(&quad, &x).unwrap());
+        let sliding = Sliding::new(quad, &x, mass).unwrap();
+        let n = x.len();
+        assert!(
+            3 * n > crate::linalg::cholesky::ROWS_BLOCK,
+            "more than one block"
+        );
+        let (l, s) = sliding.dense_parts();
+        let (l_ref, s_ref) = sliding.dense_by_lifts();
+        let mut nonzero = 0;
+        for r in 0..3 * n {
+            for k in 0..n {
+                assert_eq!(l.get(r, k), l_ref.get(r, k), "L[{r}, {k}]");
+                nonzero += usize::from(l.get(r, k) != 0.0);
+            }
+        }
+        assert!(nonzero > n, "L has {nonzero} nonzero entries");
+        for (r, (a, b)) in s.iter().zip(&s_ref).enumerate() {
+            assert_eq!(a, b, "S[{}, {}]", r / n, r % n);
+        }
     }
 }
