@@ -559,3 +559,18 @@ pub fn total_forces(
     }
     Ok(energies)
 }
+
+/// Test fixture: the level-1 biconcave control net (axis z) and its membrane quadrature.
+#[cfg(test)]
+pub(crate) fn level1_discocyte() -> (Vec<Point>, Arc<MembraneQuadrature>) {
+    let shape = crate::shapes::ShapeSpec {
+        kind: crate::shapes::ShapeKind::Biconcave,
+        axis: crate::shapes::Axis::Z,
+        level: 1,
+    }
+    .build()
+    .expect("the level-1 discocyte");
+    let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default())
+        .expect("its quadrature");
+    (shape.control, quad)
+}

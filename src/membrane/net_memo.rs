@@ -84,22 +84,8 @@ impl<T> NetMemo<T> {
 
 #[cfg(test)]
 mod tests {
-    use crate::membrane::{MechanicsParams, MembraneQuadrature};
+    use crate::membrane::level1_discocyte as fixture;
     use crate::mesh::Point;
-    use crate::shapes::{Axis, ShapeKind, ShapeSpec};
-
-    /// The level-1 biconcave control net and its membrane quadrature.
-    fn fixture() -> (Vec<Point>, std::sync::Arc<MembraneQuadrature>) {
-        let shape = ShapeSpec {
-            kind: ShapeKind::Biconcave,
-            axis: Axis::Z,
-            level: 1,
-        }
-        .build()
-        .unwrap();
-        let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default()).unwrap();
-        (shape.control, quad)
-    }
 
     /// Six nets, `control` scaled by 1.0, 1.1, ..., 1.5: more than the memo keeps.
     fn scaled_nets(control: &[Point]) -> Vec<Vec<Point>> {

@@ -709,8 +709,6 @@ impl Sliding {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::membrane::MechanicsParams;
-    use crate::shapes::{Axis, ShapeKind, ShapeSpec};
 
     /// [`Sliding::dense`]'s block construction of `L = M^-1 C^T` and `S = C L` gives, bit
     /// for bit, the `n` separate lifts it replaced, on a deformed level-1 discocyte (`3n`
@@ -719,16 +717,8 @@ mod tests {
     /// nonzero value).
     #[test]
     fn dense_projector_is_that_of_separate_lifts() {
-        let shape = ShapeSpec {
-            kind: ShapeKind::Biconcave,
-            axis: Axis::Z,
-            level: 1,
-        }
-        .build()
-        .unwrap();
-        let quad = MembraneQuadrature::new(&shape.surface, MechanicsParams::default()).unwrap();
-        let x: Vec<Point> = shape
-            .control
+        let (control, quad) = crate::membrane::level1_discocyte();
+        let x: Vec<Point> = control
             .iter()
             .map(|p| p + 0.05 * Point::new((2.0 * p.y).sin(), (2.0 * p.z).sin(), (2.0 * p.x).sin()))
             .collect();
